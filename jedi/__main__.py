@@ -1,0 +1,6 @@
+"""`python -m jedi` is the `jedi` command."""
+
+
+from jedi.cli import console
+
+console()

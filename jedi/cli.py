@@ -1,0 +1,42 @@
+"""The `jedi` command: dispatches each subcommand to its module, importing only what it needs."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from jedi import __version__
+
+# subcommand -> (module with a `main(argv) -> int`, one-line help)
+COMMANDS = {
+    "report": ("jedi.scoring.report", "score methods on Atari100k: HNS aggregates, AO/HO subsets, Sym-HNS, CIs, plots"),
+}
+
+
+def usage() -> str:
+    """The top-level help text."""
+    lines = [f"usage: jedi COMMAND [options]   (jedi-mbrl {__version__})", "", "commands:"]
+    lines += [f"  {name:<10} {text}" for name, (_, text) in COMMANDS.items()]
+    lines += ["", "`jedi COMMAND --help` describes a command's options."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run `jedi COMMAND ...`; exit status 2 for an unknown command."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage())
+        return 0 if argv else 2
+    if argv[0] == "--version":
+        print(f"jedi-mbrl {__version__}")
+        return 0
+    if argv[0] not in COMMANDS:
+        print(f"jedi: error: unknown command {argv[0]!r}\n\n{usage()}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(COMMANDS[argv[0]][0])
+    return module.main(argv[1:])
+
+
+def console() -> None:
+    """Console-script entry point: exits with main()'s status."""
+    sys.exit(main())

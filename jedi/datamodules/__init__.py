@@ -1,0 +1,1 @@
+"""Data side of training: episode replay and the online replay DataModule."""

@@ -1,0 +1,1 @@
+"""Neural network components: encoder, diffusion dynamics, reward/termination model, actor-critic."""
