@@ -182,7 +182,8 @@ def group_runs(runs: list[Run]) -> list[MethodScores]:
     for r in runs:
         key = (r.method, r.game, r.seed)
         if key in seen:
-            raise ScoreFileError(f"{r.source}: duplicate run (method {r.method}, game {r.game}, seed {r.seed}), also in {seen[key]}")
+            what = f"method {r.method}, game {r.game}, seed {r.seed}"
+            raise ScoreFileError(f"{r.source}: duplicate run ({what}), also in {seen[key]}")
         seen[key] = r.source
         table.setdefault(r.method, {}).setdefault(r.game, []).append(r.hns)
     return [MethodScores.from_runs(name, per_game, raw=False) for name, per_game in table.items()]

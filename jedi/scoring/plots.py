@@ -12,7 +12,6 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
-from matplotlib.transforms import Bbox
 
 from jedi.scoring.features import HIGH_ACTIONS, feature_means
 from jedi.scoring.profiles import FULL_TAUS, TRUNCATED_TAUS, performance_profile
@@ -75,55 +74,76 @@ def _iso_levels(x_high: float, y_high: float) -> list[float]:
     return [float(s) for s in ticks if 0 < s < corner]
 
 
-def _overlap(box: Bbox, boxes: list[Bbox]) -> float:
-    """Total area that `box` shares with `boxes` (display pixels²)."""
-    total = 0.0
-    for b in boxes:
-        w, h = min(box.x1, b.x1) - max(box.x0, b.x0), min(box.y1, b.y1) - max(box.y0, b.y0)
-        total += max(w, 0.0) * max(h, 0.0)
-    return total
+def _overlap(box: np.ndarray, boxes: np.ndarray) -> float:
+    """Total area (display pixels²) that `box`, (4,) = x0, y0, x1, y1, shares with each of `boxes`, (n, 4)."""
+    w = np.minimum(box[2], boxes[:, 2]) - np.maximum(box[0], boxes[:, 0])  # (n,)
+    h = np.minimum(box[3], boxes[:, 3]) - np.maximum(box[1], boxes[:, 1])  # (n,)
+    return float((np.clip(w, 0, None) * np.clip(h, 0, None)).sum())
 
 
-def _outside(box: Bbox, frame: Bbox) -> float:
-    """Area of `box` lying outside `frame` (display pixels²)."""
-    inside = Bbox.intersection(box, frame)
-    area = box.width * box.height
-    return area if inside is None else area - inside.width * inside.height
-
-
-def _place_text(ax: Axes, candidates: list[tuple[float, dict[str, Any]]], occupied: list[Bbox]) -> None:
-    """Keep the candidate text, (own cost, `ax.annotate` kwargs), that covers the least of `occupied` and of the outside."""
+def _place_text(ax: Axes, candidates: list[tuple[float, dict[str, Any]]], occupied: np.ndarray) -> np.ndarray:
+    """Keep the candidate text, (own cost, `ax.annotate` kwargs), covering least of `occupied` and of the outside; its box."""
     renderer = ax.figure.canvas.get_renderer()
-    frame = ax.get_window_extent(renderer)
-    best: tuple[float, Any, Bbox] | None = None
+    frame = ax.get_window_extent(renderer).extents  # (4,)
+    best: tuple[float, Any, np.ndarray] | None = None
     for own_cost, kwargs in candidates:
         text = ax.annotate(**kwargs)
-        box = text.get_window_extent(renderer).expanded(1.1, 1.15)
-        cost = _overlap(box, occupied) + 10 * _outside(box, frame) + own_cost
+        box = text.get_window_extent(renderer).expanded(1.1, 1.15).extents  # (4,)
+        outside = (box[2] - box[0]) * (box[3] - box[1]) - _overlap(box, frame[None])
+        cost = _overlap(box, occupied) + 10 * outside + own_cost
         if best is None or cost < best[0]:
             if best is not None:
                 best[1].remove()
             best = (cost, text, box)
         else:
             text.remove()
-    if best is not None:
-        occupied.append(best[2])
+    assert best is not None, "no candidate position"
+    return best[2]
 
 
-def _point_boxes(ax: Axes, xs: np.ndarray, ys: np.ndarray, half: float) -> list[Bbox]:
-    """Squares of `half` pixels around data points, in display coordinates."""
+def _point_boxes(ax: Axes, xs: np.ndarray, ys: np.ndarray, half: float) -> np.ndarray:
+    """Squares of `half` pixels around data points, (n, 4) in display coordinates."""
     pixels = ax.transData.transform(np.column_stack([xs, ys]))  # (n, 2)
-    return [Bbox.from_extents(px - half, py - half, px + half, py + half) for px, py in pixels]
+    return np.concatenate([pixels - half, pixels + half], axis=1)
 
 
-def _error_bar_boxes(ax: Axes, x: float, y: float, x_ci: list[float] | None, y_ci: list[float] | None) -> list[Bbox]:
-    """Thin boxes along a point's horizontal and vertical error bars, in display coordinates."""
-    segments = ([(x_ci[0], y), (x_ci[1], y)] if x_ci else []) + ([(x, y_ci[0]), (x, y_ci[1])] if y_ci else [])
-    boxes = []
-    for (x0, y0), (x1, y1) in zip(segments[::2], segments[1::2], strict=True):
-        (a, b), (c, d) = ax.transData.transform([(x0, y0), (x1, y1)])
-        boxes.append(Bbox.from_extents(min(a, c) - 2, min(b, d) - 2, max(a, c) + 2, max(b, d) + 2))
-    return boxes
+def _error_bar_boxes(ax: Axes, x: float, y: float, x_ci: list[float] | None, y_ci: list[float] | None) -> np.ndarray:
+    """Thin boxes along a point's horizontal and vertical error bars, (n_bars, 4) in display coordinates."""
+    bars = ([[(x_ci[0], y), (x_ci[1], y)]] if x_ci else []) + ([[(x, y_ci[0]), (x, y_ci[1])]] if y_ci else [])
+    if not bars:
+        return np.zeros((0, 4))
+    ends = ax.transData.transform(np.reshape(bars, (-1, 2))).reshape(-1, 2, 2)  # (n_bars, 2 ends, 2)
+    return np.concatenate([ends.min(axis=1) - 2, ends.max(axis=1) + 2], axis=1)
+
+
+def _iso_curves(ax: Axes, x_high: float, y_high: float) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Draw the Sym-HNS iso-curves crossing the axes; (level, x, y) of each."""
+    curves = []
+    for s in _iso_levels(x_high, y_high):
+        x_top = s * y_high / (2 * y_high - s)  # where the curve leaves the top of the plot
+        x = s / 2 + np.geomspace(x_top - s / 2, x_high - s / 2, 400)  # (400,) dense near the asymptote x = s/2
+        y = sym_hns_isocurve(s, x)  # (400,)
+        ax.plot(x, y, linestyle="--", color="0.6", linewidth=1, zorder=1)
+        curves.append((s, x, y))
+    return curves
+
+
+def _label_curves(ax: Axes, curves: list[tuple[float, np.ndarray, np.ndarray]], occupied: np.ndarray) -> None:
+    """Label each iso-curve inline, along its slope, where it hides least of the points, labels and other curves."""
+    traces = [_point_boxes(ax, x, y, 1.5) for _, x, y in curves]
+    for k, (s, x, y) in enumerate(curves):
+        picks = np.linspace(40, len(x) - 40, 24).astype(int)
+        pixels = ax.transData.transform(np.column_stack([x, y]))  # (400, 2)
+        angles = [float(np.degrees(np.arctan2(*(pixels[i + 1] - pixels[i - 1])[::-1]))) for i in picks]  # in (-90, 0)
+        candidates = [
+            (0.2 * abs(abs(angle) - 35), dict(  # prefer the curve's knee, where the label reads best
+                text=f"Sym-HNS = {s:g}", xy=(x[i], y[i]), ha="center", va="center", rotation=angle, rotation_mode="anchor",
+                fontsize=9, color="0.35", bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.85),
+                zorder=2))
+            for i, angle in zip(picks, angles, strict=True)
+        ]
+        others = np.concatenate([occupied, *(t for j, t in enumerate(traces) if j != k)])
+        occupied = np.vstack([occupied, _place_text(ax, candidates, others)])
 
 
 def _t_plot(fig: Figure, methods: list[MethodScores], summary: dict, colours: dict[str, Any]) -> None:
@@ -137,42 +157,26 @@ def _t_plot(fig: Figure, methods: list[MethodScores], summary: dict, colours: di
     (x_low, x_high), (y_low, y_high) = _limits(list(xs), x_cis), _limits(list(ys), y_cis)
     ax.set_xlim(x_low, x_high)
     ax.set_ylim(y_low, y_high)
-    curves = []
-    for s in _iso_levels(x_high, y_high):
-        x_top = s * y_high / (2 * y_high - s)  # where the curve leaves the top of the plot
-        x = s / 2 + np.geomspace(x_top - s / 2, x_high - s / 2, 400)  # (400,) dense near the asymptote x = s/2
-        ax.plot(x, sym_hns_isocurve(s, x), linestyle="--", color="0.6", linewidth=1, zorder=1)
-        curves.append((s, x))
-    occupied = _point_boxes(ax, xs, ys, 7)
+    curves = _iso_curves(ax, x_high, y_high)
+    occupied = [_point_boxes(ax, xs, ys, 7)]
     for m, x, y, x_ci, y_ci in zip(methods, xs, ys, x_cis, y_cis, strict=True):
         x_err = None if x_ci is None else [[x - x_ci[0]], [x_ci[1] - x]]
         y_err = None if y_ci is None else [[y - y_ci[0]], [y_ci[1] - y]]
         ax.errorbar(x, y, xerr=x_err, yerr=y_err, fmt="o", markersize=8, color=colours[m.name], capsize=3, zorder=3)
-        occupied += _error_bar_boxes(ax, x, y, x_ci, y_ci)
-    curve_boxes = [box for s, x in curves for box in _point_boxes(ax, x, sym_hns_isocurve(s, x), 1.5)]
+        occupied.append(_error_bar_boxes(ax, x, y, x_ci, y_ci))
+    ax.axhline(0, color="0.8", linewidth=0.8, zorder=0)
+    ax.axvline(0, color="0.8", linewidth=0.8, zorder=0)
+    obstacles = np.concatenate(occupied)
+    traces = np.concatenate([obstacles, *(_point_boxes(ax, x, y, 1.5) for _, x, y in curves)])
     for m, x, y in zip(methods, xs, ys, strict=True):
         candidates = [
             (rank, dict(text=m.name, xy=(x, y), xytext=(dx, dy), textcoords="offset points", ha=ha, va=va, fontsize=11,
                         fontweight="bold", color=colours[m.name], zorder=4))
             for rank, (dx, dy, ha, va) in enumerate(_POINT_LABEL_OFFSETS)
         ]
-        _place_text(ax, candidates, occupied + curve_boxes)
-    for s, x in curves:
-        ys_curve = sym_hns_isocurve(s, x)
-        picks = np.linspace(40, len(x) - 40, 24).astype(int)
-        pixels = ax.transData.transform(np.column_stack([x, ys_curve]))  # (400, 2)
-        angles = [np.degrees(np.arctan2(*(pixels[i + 1] - pixels[i - 1])[::-1])) for i in picks]  # in (-90, 0): y falls
-        candidates = [
-            (0.2 * abs(abs(angle) - 35), dict(  # prefer the curve's knee, where the label reads best
-                text=f"Sym-HNS = {s:g}", xy=(x[i], ys_curve[i]), ha="center", va="center", rotation=angle, rotation_mode="anchor",
-                fontsize=9, color="0.35", bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.85),
-                zorder=2))
-            for i, angle in zip(picks, angles, strict=True)
-        ]
-        others = [box for t, xo in curves if t != s for box in _point_boxes(ax, xo, sym_hns_isocurve(t, xo), 1.5)]
-        _place_text(ax, candidates, occupied + others)
-    ax.axhline(0, color="0.8", linewidth=0.8, zorder=0)
-    ax.axvline(0, color="0.8", linewidth=0.8, zorder=0)
+        label = _place_text(ax, candidates, traces)
+        obstacles, traces = np.vstack([obstacles, label]), np.vstack([traces, label])
+    _label_curves(ax, curves, obstacles)
     ax.set_xlabel("Human-Optimal mean HNS")
     ax.set_ylabel("Agent-Optimal mean HNS")
     ax.set_title("T-plot: Agent-Optimal vs Human-Optimal mean HNS")
@@ -189,7 +193,7 @@ def _per_game(fig: Figure, methods: list[MethodScores], split: Split, colours: d
         values = [table[names[j]][m.name] for j in at]
         ax.bar(np.array(at) + (i - (len(methods) - 1) / 2) * width, values, width, color=colours[m.name], label=m.name)
     n_ao = sum(game in split.agent_optimal for game in names)
-    low = min(0.0, *(v for row in table.values() for v in row.values()))
+    low = min([0.0, *(v for row in table.values() for v in row.values())])
     ax.set_ylim(low - 0.02, 1.16)
     ax.set_xlim(-0.6, len(names) - 0.4)
     for caption, centre in (("Agent-Optimal", (n_ao - 1) / 2), ("Human-Optimal", (n_ao + len(names) - 1) / 2)):
@@ -277,7 +281,7 @@ def _task_features(fig: Figure, methods: list[MethodScores], colours: dict[str, 
         ax.set_title(title)
         ax.grid(axis="y", alpha=0.3)
     values = [v for row in table.values() for v in row.values() if v is not None]
-    axes[0].set_ylim(min(0.0, *values) * 1.15, max(0.0, *values) * 1.3 or 1.0)
+    axes[0].set_ylim(min([0.0, *values]) * 1.15, max([0.0, *values]) * 1.3 or 1.0)
     axes[0].set_ylabel("Mean HNS over the group's games")
 
 

@@ -74,7 +74,7 @@ def collect_methods(args: argparse.Namespace) -> list[MethodScores]:
     clash = {m.name for m in baselines} & {m.name for m in user}
     if clash:
         name = sorted(clash)[0]
-        raise ReportError(f"method {name!r} from your scores clashes with the shipped baseline of that name; use --rename {name}=NEW")
+        raise ReportError(f"method {name!r} from your scores clashes with the shipped baseline {name}; use --rename {name}=NEW")
     methods = baselines + user
     if not methods:
         raise ReportError("nothing to report: pass --baselines, --scores PATH or --runs DIR")
@@ -118,8 +118,8 @@ def run(args: argparse.Namespace) -> None:
     split = derive_split(args.threshold)
     if not split.agent_optimal or not split.human_optimal:
         raise ReportError(f"--threshold {args.threshold} leaves a subset without games")
-    _warn_incomplete(methods, split)
     summary = summarize_all(methods, split, reps=args.reps, seed=args.seed, confidence=args.confidence)
+    _warn_incomplete(methods, split)
     tables = [subset_table(summary, s, args.confidence) for s in ("all", "agent_optimal", "human_optimal")]
     tables += [asymmetry_table(summary, args.confidence), feature_table(feature_means(methods))]
     if args.compare:

@@ -46,7 +46,8 @@ def asymmetry_table(summary: dict[str, Any], confidence: float) -> Table:
     rows = []
     for name, doc in summary["methods"].items():
         sym = fmt(doc["sym_hns"], doc["sym_hns_ci"]) if doc["sym_hns"] is not None else "undefined (a mean ≤ 0)"
-        rows.append([name, fmt(doc["agent_optimal"]["mean"]), fmt(doc["human_optimal"]["mean"]), sym, fmt(doc["asymmetry"], doc["asymmetry_ci"])])
+        means = [fmt(doc["agent_optimal"]["mean"]), fmt(doc["human_optimal"]["mean"])]
+        rows.append([name, *means, sym, fmt(doc["asymmetry"], doc["asymmetry_ci"])])
     ci = f"{confidence:.0%} CI"
     headers = ["Method", "μ(AO)", "μ(HO)", f"Sym-HNS [{ci}]", f"Asymmetry μ(AO)/μ(HO) [{ci}]"]
     return Table("Sym-HNS: harmonic mean of the subset means", headers, rows)
