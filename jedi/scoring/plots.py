@@ -9,6 +9,7 @@ from typing import Any
 import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
@@ -17,10 +18,6 @@ from jedi.scoring.features import HIGH_ACTIONS, feature_means
 from jedi.scoring.profiles import FULL_TAUS, TRUNCATED_TAUS, performance_profile
 from jedi.scoring.scores import MethodScores
 from jedi.scoring.subsets import SUBSETS, Split
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
 
 SUBSET_TITLES = {"all": "Full", "agent_optimal": "Agent-Optimal", "human_optimal": "Human-Optimal"}
 METRIC_TITLES = {"mean": "Mean", "median": "Median", "iqm": "IQM", "optimality_gap": "Optimality Gap"}
@@ -313,13 +310,11 @@ def write_plots(
         "task_features.png": (dict(figsize=(13, 5), layout="constrained"), lambda fig: _task_features(fig, methods, colours)),
     }
     paths = []
-    with plt.rc_context(STYLE):
+    with matplotlib.rc_context(STYLE):
         for name, (options, draw) in figures.items():
-            fig = plt.figure(**options)
-            try:
-                draw(fig)
-                fig.savefig(out_dir / name, dpi=150, bbox_inches="tight")
-            finally:
-                plt.close(fig)
+            fig = Figure(**options)  # no pyplot: headless, and the user's backend is left alone
+            FigureCanvasAgg(fig)
+            draw(fig)
+            fig.savefig(out_dir / name, dpi=150, bbox_inches="tight")
             paths.append(out_dir / name)
     return paths

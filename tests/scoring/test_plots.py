@@ -12,7 +12,6 @@ from jedi.scoring.games import games
 from jedi.scoring.io import load_baselines
 from jedi.scoring.plots import normalized_game_scores, sym_hns_isocurve, write_plots
 from jedi.scoring.scores import MethodScores
-from jedi.scoring.subsets import derive_split
 from jedi.scoring.summary import summarize_all
 
 FIGURES = ["t_plot.png", "per_game.png", "aggregates.png", "profiles.png", "task_features.png"]
@@ -27,11 +26,6 @@ def assert_valid_pngs(paths: list[Path], out_dir: Path) -> None:
         assert path.read_bytes()[:8] == PNG_SIGNATURE, path
         image = matplotlib.image.imread(path)
         assert image.shape[0] > 200 and image.shape[1] > 200, (path, image.shape)
-
-
-@pytest.fixture(scope="module")
-def split():
-    return derive_split()
 
 
 def test_baseline_figures(tmp_path: Path, split) -> None:

@@ -33,7 +33,7 @@ def test_published_per_seed_json_end_to_end(baselines, paper_aggregates, tmp_pat
     path = _published_json(baselines, tmp_path)
     out = tmp_path / "out.json"
     md = tmp_path / "out.md"
-    r = jedi("report", "--scores", str(path), "--json", str(out), "--markdown", str(md))
+    r = jedi("report", "--scores", str(path), "--json", str(out), "--markdown", str(md), "--plots", str(tmp_path / "fig"))
     assert r.returncode == 0, r.stderr
     doc = json.loads(out.read_text())
     assert list(doc) == ["methods"] and list(doc["methods"]) == ["DIAMOND-repro"]
@@ -45,6 +45,8 @@ def test_published_per_seed_json_end_to_end(baselines, paper_aggregates, tmp_pat
     assert s["all"]["mean"] == pytest.approx(1.459, abs=2e-3)
     assert "DIAMOND-repro" in r.stdout and "Sym-HNS" in r.stdout
     assert "| DIAMOND-repro |" in md.read_text()
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == sorted(
+        ["t_plot.png", "per_game.png", "aggregates.png", "profiles.png", "task_features.png"])
 
 
 def test_json_has_the_documented_shape(tmp_path):
