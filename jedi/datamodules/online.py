@@ -1,0 +1,116 @@
+"""The online replay DataModule: each epoch, batches of segments for each training phase in turn."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, IterableDataset
+
+from jedi.datamodules.replay import EpisodeReplay
+from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
+
+
+@dataclass
+class Phase:
+    """How one training phase samples: batch shape, updates per epoch (the first epoch has its own count)."""
+
+    batch_size: int = 32
+    segment_length: int = 6
+    steps_per_epoch: int = 400
+    first_epoch_steps: int = 10_000
+    beyond_end: bool = False
+
+
+def diamond_phases() -> dict[str, Phase]:
+    """DIAMOND's three phases: D on 4+1+1 frames, R on burn-in 4 + horizon 15, the actor-critic's burn-in 4."""
+    return {
+        "world_model": Phase(segment_length=6, first_epoch_steps=10_000, beyond_end=False),
+        "reward_end": Phase(segment_length=19, first_epoch_steps=10_000, beyond_end=True),
+        "actor_critic": Phase(segment_length=4, first_epoch_steps=5_000, beyond_end=False),
+    }
+
+
+def segments_to_batch(phase: str, segments: Segments) -> dict[str, Any]:
+    """Torch tensors of a segment batch, observations channel-first: obs (B, L, C, H, W) uint8."""
+    batch: dict[str, Any] = {"phase": phase}
+    for name, value in vars(segments).items():
+        tensor = torch.from_numpy(value)
+        batch[name] = tensor.permute(0, 1, 4, 2, 3) if name == "obs" else tensor
+    return batch
+
+
+class PhaseBatches(IterableDataset):
+    """One epoch of batches: every batch of the first phase, then of the second, ... sampled when drawn."""
+
+    def __init__(self, datamodule: OnlineReplayDataModule) -> None:
+        self.datamodule = datamodule
+
+    def __len__(self) -> int:
+        return sum(self.datamodule.schedule().values())
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        dm = self.datamodule
+        for phase, count in dm.schedule().items():
+            for _ in range(count):
+                yield dm.sample(phase)
+
+
+class OnlineReplayDataModule(L.LightningDataModule):
+    """Owns the run's replay; its train loader yields `{"phase": name, obs, action, ...}` batches per phase.
+
+    The replay lives in `replay_dir` (default `<trainer.default_root_dir>/replay`), beside the checkpoints,
+    never inside them: `state_dict()` holds only lengths, a fingerprint and the sampler's RNG state.
+    """
+
+    def __init__(
+        self,
+        replay_dir: str | None = None,
+        frame_shape: tuple[int, int, int] = (64, 64, 3),
+        phases: dict[str, Phase] | None = None,
+        recency: tuple[float, ...] | None = DIAMOND_RECENCY,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        self.replay_dir = replay_dir
+        self.frame_shape = tuple(frame_shape)
+        self.phases = diamond_phases() if phases is None else phases
+        self.recency = recency
+        self.rng = np.random.default_rng(seed)
+        self.replay: EpisodeReplay | None = None
+
+    def setup(self, stage: str) -> None:
+        """Open (or create) the replay files."""
+        if self.replay is None:
+            directory = Path(self.replay_dir) if self.replay_dir else Path(self.trainer.default_root_dir) / "replay"
+            self.replay = EpisodeReplay(directory, self.frame_shape)
+
+    def schedule(self) -> dict[str, int]:
+        """Batches of each phase in the current epoch (the first epoch has DIAMOND's longer counts)."""
+        first = self.trainer is None or self.trainer.current_epoch == 0
+        return {name: p.first_epoch_steps if first else p.steps_per_epoch for name, p in self.phases.items()}
+
+    def sample(self, phase: str) -> dict[str, Any]:
+        """One batch of the phase's segments, drawn now from everything collected so far."""
+        p = self.phases[phase]
+        segments = sample_segments(self.replay, self.rng, p.batch_size, p.segment_length, beyond_end=p.beyond_end,
+                                   recency=self.recency)
+        return segments_to_batch(phase, segments)
+
+    def train_dataloader(self) -> DataLoader:
+        """Batches sampled in the main process (num_workers=0) so each epoch sees the data collected at its start."""
+        return DataLoader(PhaseBatches(self), batch_size=None, num_workers=0)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Replay lengths and fingerprint (after a flush) and the sampler's RNG state."""
+        return {"replay": self.replay.state_dict(), "rng": self.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Return the replay and the sampler to a checkpoint's state."""
+        self.replay.load_state_dict(state["replay"])
+        self.rng.bit_generator.state = state["rng"]

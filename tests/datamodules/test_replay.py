@@ -1,0 +1,107 @@
+"""Episode storage: layout, persistence by lengths + fingerprint, crash safety."""
+
+import numpy as np
+import pytest
+
+from jedi.datamodules.replay import EpisodeReplay, ReplayError
+
+
+def frame(episode: int, t: int = 0) -> np.ndarray:
+    """A 64x64x3 frame that says where it came from: channel 0 holds the episode + 1, channel 1 the time t."""
+    f = np.zeros((64, 64, 3), dtype=np.uint8)
+    f[..., 0], f[..., 1] = episode + 1, t
+    return f
+
+
+def fill(replay: EpisodeReplay, lengths: list[int], *, close_last: bool = True, base: int = 0) -> None:
+    """Episodes of the given lengths, numbered from `base`; action t % 3, reward t at step t."""
+    for e, length in enumerate(lengths, start=base):
+        replay.start_episode(frame(e))
+        for t in range(length):
+            end = close_last or e < base + len(lengths) - 1
+            replay.add_step(t % 3, float(t), end and t == length - 1, False, frame(e, t + 1))
+
+
+def test_episode_layout_keeps_the_final_observation(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [3, 5])
+    assert r.n_steps == 8 and r.n_episodes == 2 and r.n_frames == 10
+    np.testing.assert_array_equal(r.lengths, [3, 5])
+    ep = r.episode(1)
+    assert ep["obs"].shape == (6, 64, 64, 3)
+    np.testing.assert_array_equal(ep["obs"][:, 0, 0, 0], [2] * 6)
+    np.testing.assert_array_equal(ep["obs"][:, 0, 0, 1], [0, 1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(ep["action"], [0, 1, 2, 0, 1])
+    np.testing.assert_array_equal(ep["terminated"], [False, False, False, False, True])
+
+
+def test_add_step_needs_an_open_episode(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [2])
+    with pytest.raises(ReplayError, match="start_episode"):
+        r.add_step(0, 0.0, False, False, frame(0, 3))
+
+
+def test_state_dict_is_small_and_round_trips(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [40, 60, 7], close_last=False)
+    state = r.state_dict()
+    assert set(state) == {"n_steps", "n_episodes", "open", "fingerprint"}
+    reopened = EpisodeReplay(tmp_path)
+    reopened.load_state_dict(state)
+    assert reopened.n_steps == 107 and reopened.n_episodes == 3
+    np.testing.assert_array_equal(reopened.lengths, [40, 60, 7])
+    np.testing.assert_array_equal(reopened.episode(2)["obs"], r.episode(2)["obs"])
+    reopened.add_step(1, 1.0, True, False, frame(2, 8))  # the open episode goes on
+    assert reopened.lengths[-1] == 8
+
+
+def test_data_appended_after_a_checkpoint_is_ignored_on_load(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [10, 10])
+    state = r.state_dict()
+    fill(r, [30], base=2)  # collected after the checkpoint, then the process died
+    r.flush()
+    reopened = EpisodeReplay(tmp_path)
+    reopened.load_state_dict(state)
+    assert reopened.n_steps == 20 and reopened.n_episodes == 2
+    fill(reopened, [5], base=7)  # resumed collection overwrites the stale tail
+    np.testing.assert_array_equal(reopened.episode(2)["obs"][:, 0, 0, 0], [8] * 6)
+    np.testing.assert_array_equal(reopened.episode(2)["obs"][:, 0, 0, 1], [0, 1, 2, 3, 4, 5])
+
+
+def test_a_checkpoint_whose_data_was_overwritten_is_refused(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [10])
+    early = r.state_dict()
+    fill(r, [10], base=1)
+    late = r.state_dict()
+    resumed = EpisodeReplay(tmp_path)
+    resumed.load_state_dict(early)
+    fill(resumed, [10], base=5)  # different data where `late` expects episode 1
+    resumed.flush()
+    with pytest.raises(ReplayError, match="no longer holds the data"):
+        EpisodeReplay(tmp_path).load_state_dict(late)
+
+
+def test_missing_or_truncated_files_are_refused(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [10])
+    state = r.state_dict()
+    (tmp_path / "frames.u8").write_bytes(b"")
+    with pytest.raises(ReplayError, match="frames.u8 holds 0 items"):
+        EpisodeReplay(tmp_path).load_state_dict(state)
+
+
+def test_frame_shape_mismatch_is_refused(tmp_path):
+    EpisodeReplay(tmp_path, frame_shape=(64, 64, 3))
+    with pytest.raises(ReplayError, match="does not match"):
+        EpisodeReplay(tmp_path, frame_shape=(84, 84, 3))
+
+
+def test_files_grow_in_chunks_and_stay_sparse(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [5])
+    size = (tmp_path / "frames.u8").stat().st_size
+    assert size >= 6 * 64 * 64 * 3 and size % (64 * 64 * 3) == 0
+    assert (tmp_path / "frames.u8").stat().st_blocks * 512 < size  # only written pages take disk space

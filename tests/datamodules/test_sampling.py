@@ -1,0 +1,79 @@
+"""Segment sampling: padding and masks at episode boundaries, recency weights, seeded determinism."""
+
+import numpy as np
+import pytest
+
+from jedi.datamodules.replay import EpisodeReplay
+from jedi.datamodules.sampling import episode_weights, gather_segments, sample_segments
+
+from .test_replay import fill
+
+
+@pytest.fixture
+def replay(tmp_path):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [5, 8, 3, 12, 6, 9, 4, 7])
+    return r
+
+
+def test_segment_before_the_start_is_padded_and_masked(replay):
+    s = gather_segments(replay, np.array([1]), np.array([-2]), 6)
+    np.testing.assert_array_equal(s.mask_obs[0], [False, False, True, True, True, True])
+    np.testing.assert_array_equal(s.mask_step[0], [False, False, True, True, True, True])
+    np.testing.assert_array_equal(s.obs[0, :, 0, 0, 0], [0, 0, 2, 2, 2, 2])  # padding is zero
+    np.testing.assert_array_equal(s.obs[0, :, 0, 0, 1], [0, 0, 0, 1, 2, 3])
+    np.testing.assert_array_equal(s.action[0], [0, 0, 0, 1, 2, 0])
+
+
+def test_segment_past_the_end_keeps_the_final_observation(replay):
+    # episode 0 has 5 steps: observations 0..5 (5 = final), steps 0..4
+    s = gather_segments(replay, np.array([0]), np.array([3]), 5)
+    np.testing.assert_array_equal(s.mask_obs[0], [True, True, True, False, False])
+    np.testing.assert_array_equal(s.mask_step[0], [True, True, False, False, False])
+    np.testing.assert_array_equal(s.obs[0, :, 0, 0, 1], [3, 4, 5, 0, 0])
+    np.testing.assert_array_equal(s.obs[0, :, 0, 0, 0], [1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(s.terminated[0], [False, True, False, False, False])
+    np.testing.assert_array_equal(s.reward[0], [3.0, 4.0, 0.0, 0.0, 0.0])
+
+
+def test_recency_weights_follow_diamond():
+    lengths = np.array([5, 8, 3, 12, 6, 9, 4, 7, 2, 10])  # 10 episodes: groups of 2, 2, 2, 4
+    p = episode_weights(lengths)
+    np.testing.assert_allclose(p, [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.175, 0.175, 0.175, 0.175])
+    few = episode_weights(np.array([2, 6, 0]))  # fewer than 4 episodes: by length; empty ones never
+    np.testing.assert_allclose(few, [0.25, 0.75, 0.0])
+    np.testing.assert_allclose(episode_weights(lengths, None), lengths / lengths.sum())
+
+
+def test_sampled_episode_frequencies_match_the_weights(replay):
+    rng = np.random.default_rng(0)
+    ids = []
+    for _ in range(200):
+        s = sample_segments(replay, rng, 32, 1)
+        ids.extend(s.obs[:, 0, 0, 0, 0] - 1)  # channel 0 holds the episode + 1
+    freq = np.bincount(ids, minlength=8) / len(ids)
+    np.testing.assert_allclose(freq, episode_weights(replay.lengths), atol=0.02)
+
+
+@pytest.mark.parametrize("beyond_end", [False, True])
+def test_every_segment_contains_a_real_step_and_respects_beyond_end(replay, beyond_end):
+    rng = np.random.default_rng(1)
+    s = sample_segments(replay, rng, 4096, 19, beyond_end=beyond_end)
+    assert s.mask_step.any(axis=1).all()
+    padded_after = s.mask_obs[:, :-1] & ~s.mask_obs[:, 1:]  # a real observation followed by padding
+    assert padded_after.any() == beyond_end
+    assert (~s.mask_obs[:, 0]).any()  # padding before the start happens either way (short episodes)
+
+
+def test_seeded_sampling_is_deterministic(replay):
+    a = sample_segments(replay, np.random.default_rng(7), 32, 19, beyond_end=True)
+    b = sample_segments(replay, np.random.default_rng(7), 32, 19, beyond_end=True)
+    c = sample_segments(replay, np.random.default_rng(8), 32, 19, beyond_end=True)
+    np.testing.assert_array_equal(a.obs, b.obs)
+    np.testing.assert_array_equal(a.mask_obs, b.mask_obs)
+    assert not np.array_equal(a.obs, c.obs)
+
+
+def test_empty_replay_cannot_be_sampled(tmp_path):
+    with pytest.raises(ValueError, match="no step"):
+        sample_segments(EpisodeReplay(tmp_path), np.random.default_rng(0), 2, 3)
