@@ -1,0 +1,5 @@
+"""Lightning callbacks: environment collection each epoch."""
+
+from jedi.callbacks.collector import EnvCollector
+
+__all__ = ["EnvCollector"]

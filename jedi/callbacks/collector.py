@@ -1,0 +1,148 @@
+"""`EnvCollector`: steps the real environment at the start of every epoch and appends to the replay."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import lightning as L
+import numpy as np
+
+from jedi.envs import make_env
+from jedi.policy import Policy, RandomPolicy
+
+
+class EnvCollector(L.Callback):
+    """DIAMOND's collection schedule with an exact env-step budget, resumable from a checkpoint.
+
+    First epoch: random actions for at least `first_epoch_min_steps` steps, continuing up to
+    `first_epoch_max_steps` until `first_epoch_min_rewards` non-zero rewards were seen. Every later epoch:
+    `steps_per_epoch` steps with the module's policy (`pl_module.collection_policy()`, else random) and
+    epsilon-random actions. Never beyond `budget` env steps in total, resumed runs included.
+    """
+
+    def __init__(
+        self,
+        game: str = "Breakout",
+        env_kwargs: dict[str, Any] | None = None,
+        budget: int = 100_000,
+        steps_per_epoch: int = 100,
+        first_epoch_min_steps: int = 5_000,
+        first_epoch_max_steps: int = 10_000,
+        first_epoch_min_rewards: int = 10,
+        epsilon: float = 0.01,
+        seed: int = 0,
+    ) -> None:
+        self.game = game
+        self.env_kwargs = dict(env_kwargs or {})
+        self.budget = budget
+        self.steps_per_epoch = steps_per_epoch
+        self.first_epoch = (first_epoch_min_steps, first_epoch_max_steps, first_epoch_min_rewards)
+        self.epsilon = epsilon
+        self.rng = np.random.default_rng(seed)
+        self.env_steps = 0
+        self.episodes = 0
+        self.seed = seed
+        self.env = None
+        self._module_policy: Policy | None = None
+        self._obs: np.ndarray | None = None  # current observation of the open episode; None: reset first
+        self._episode_return = 0.0
+        self._episode_length = 0
+
+    def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        """Create the training environment."""
+        if self.env is None:
+            self.env = make_env(self.game, train=True, seed=self.seed, **self.env_kwargs)
+
+    def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        """Close the environment."""
+        if self.env is not None:
+            self.env.close()
+            self.env = None
+
+    def _policy(self, pl_module: L.LightningModule, random: bool) -> Policy:
+        """The module's collection policy (asked for once: it keeps its recurrent state), or random actions."""
+        make = getattr(pl_module, "collection_policy", None)
+        if random or make is None:
+            return RandomPolicy(self.env.action_space.n, seed=int(self.rng.integers(2**63)))
+        if self._module_policy is None:
+            self._module_policy = make()
+        return self._module_policy
+
+    def on_train_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        """Collect this epoch's steps into the datamodule's replay and log what happened."""
+        if self.env_steps >= self.budget:
+            return
+        first = self.env_steps == 0
+        replay = trainer.datamodule.replay
+        start, returns, lengths = time.perf_counter(), [], []
+        if first:
+            min_steps, max_steps, min_rewards = self.first_epoch
+            nonzero = [0]
+
+            def done(n: int) -> bool:
+                return n >= max_steps or (n >= min_steps and nonzero[0] >= min_rewards)
+
+            steps = self._collect(replay, self._policy(pl_module, random=True), 0.0, done, returns, lengths, nonzero)
+        else:
+            target = self.steps_per_epoch
+            steps = self._collect(replay, self._policy(pl_module, random=False), self.epsilon, lambda n: n >= target,
+                                  returns, lengths, [0])
+        elapsed = time.perf_counter() - start
+        logs = {"env/steps": float(self.env_steps), "env/episodes": float(self.episodes),
+                "env/collect_s": elapsed, "env/steps_per_s": steps / max(elapsed, 1e-9)}
+        if returns:
+            logs |= {"env/return": float(np.mean(returns)), "env/episode_length": float(np.mean(lengths))}
+        pl_module.log_dict(logs, on_step=False, on_epoch=True)
+
+    def _collect(
+        self,
+        replay: Any,
+        policy: Policy,
+        epsilon: float,
+        done: Callable[[int], bool],
+        returns: list[float],
+        lengths: list[int],
+        nonzero: list[int],
+    ) -> int:
+        """Step until `done(steps)` or the budget; finished episodes' returns and lengths are appended."""
+        steps = 0
+        first = np.array([False])
+        while not done(steps) and self.env_steps < self.budget:
+            if self._obs is None:
+                self._obs, _ = self.env.reset()  # seeded once, at creation: the env's RNG drives every reset
+                replay.start_episode(self._obs)
+                self._episode_return, self._episode_length = 0.0, 0
+                first = np.array([True])
+            action = int(policy.act(self._obs[None], first)[0])
+            if epsilon and self.rng.random() < epsilon:
+                action = int(self.rng.integers(self.env.action_space.n))
+            obs, reward, terminated, truncated, _ = self.env.step(action)
+            replay.add_step(action, float(reward), bool(terminated), bool(truncated), obs)
+            nonzero[0] += reward != 0
+            self._episode_return += float(reward)
+            self._episode_length += 1
+            self.env_steps += 1
+            steps += 1
+            first = np.array([False])
+            self._obs = obs
+            if terminated or truncated:
+                returns.append(self._episode_return)
+                lengths.append(self._episode_length)
+                self.episodes += 1
+                self._obs = None
+        return steps
+
+    def state_dict(self) -> dict[str, Any]:
+        """Env-step count, episodes, the open episode's running totals and the RNG state."""
+        return {"env_steps": self.env_steps, "episodes": self.episodes, "rng": self.rng.bit_generator.state,
+                "open_episode": {"return": self._episode_return, "length": self._episode_length,
+                                 "open": self._obs is not None}}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Resume counting from a checkpoint; an episode open at the checkpoint is cut (its env is gone)."""
+        self.env_steps = int(state["env_steps"])
+        self.episodes = int(state["episodes"])
+        self.rng.bit_generator.state = state["rng"]
+        self._obs = None

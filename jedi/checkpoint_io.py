@@ -1,0 +1,58 @@
+"""Checkpoint files written atomically and read with `weights_only=True`, with clear errors."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from lightning.fabric.plugins.io.torch_io import TorchCheckpointIO
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing or cannot be read; the message names the file."""
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Writes `path.tmp` in the target's directory, fsyncs and renames, so a crash mid-save never leaves a
+    truncated checkpoint (Lightning's default moves a temp file from /tmp, which is a copy across filesystems);
+    loads only with `weights_only=True`."""
+
+    def save_checkpoint(self, checkpoint: dict[str, Any], path: str | Path, storage_options: Any = None) -> None:
+        """Save `checkpoint` to `path` atomically."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        try:
+            with tmp.open("wb") as f:
+                torch.save(checkpoint, f)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
+        directory = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(directory)
+        finally:
+            os.close(directory)
+
+    def load_checkpoint(
+        self, path: str | Path, map_location: Callable | str | torch.device | None = None, weights_only: bool | None = None
+    ) -> dict[str, Any]:
+        """Load a checkpoint with `weights_only=True` (whatever is asked); a missing or corrupt file raises CheckpointError."""
+        return load_checkpoint_file(path, map_location)
+
+
+def load_checkpoint_file(path: str | Path, map_location: Callable | str | torch.device | None = None) -> dict[str, Any]:
+    """`torch.load(path, weights_only=True)`, or a CheckpointError saying what is wrong with the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        return torch.load(path, map_location=map_location or "cpu", weights_only=True)
+    except Exception as e:  # corrupt bytes surface as any of a dozen exception types from the unpickler
+        reason = (str(e).split(". ")[0] if str(e) else type(e).__name__)[:160]
+        raise CheckpointError(f"{path}: not a readable checkpoint ({reason})") from None

@@ -1,0 +1,87 @@
+"""EnvCollector in real Lightning runs on Catch: DIAMOND's first epoch, the exact budget, kill and resume."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from jedi.checkpoint_io import load_checkpoint_file
+
+from .collect_run import BUDGET, build
+
+SCRIPT = Path(__file__).with_name("collect_run.py")
+
+
+def collected_per_epoch(root: Path) -> list[int]:
+    """Env steps after each epoch, from the per-epoch checkpoints."""
+    steps = []
+    for ckpt in sorted((root / "checkpoints").glob("epoch=*.ckpt"), key=lambda p: int(p.stem.split("=")[1].split("-")[0])):
+        state = load_checkpoint_file(ckpt)
+        steps.append(next(v for k, v in state["callbacks"].items() if k.startswith("EnvCollector"))["env_steps"])
+    return steps
+
+
+def test_first_epoch_rule_then_fixed_steps_until_the_exact_budget(tmp_path):
+    trainer, module, dm = build(str(tmp_path), max_epochs=7)
+    trainer.fit(module, datamodule=dm)
+    per_epoch = collected_per_epoch(tmp_path)
+    # Catch pays +-1 every 9 steps: 10 non-zero rewards need 90 steps > the 80 cap, so the first epoch stops at 80
+    assert per_epoch == [80, 100, 120, 130, 130, 130, 130]
+    assert dm.replay.n_steps == BUDGET
+    # every step's data is real Catch data: an episode is 9 steps, rewards only at its end
+    ep = dm.replay.episode(0)
+    assert len(ep["action"]) == 9 and ep["terminated"][-1] and np.count_nonzero(ep["reward"]) == 1
+    assert module.seen == {"world_model": 3 + 6 * 2, "reward_end": 3 + 6 * 2}  # first epoch 3, then 2 per epoch
+
+
+def test_checkpoints_hold_no_frames_and_load_weights_only(tmp_path):
+    trainer, module, dm = build(str(tmp_path), max_epochs=2)
+    trainer.fit(module, datamodule=dm)
+    ckpt = tmp_path / "checkpoints" / "last.ckpt"
+    assert ckpt.stat().st_size < 100_000  # 100 steps of 64x64x3 frames would be 1.2 MB
+    state = torch.load(ckpt, weights_only=True)
+    assert state["OnlineReplayDataModule"]["replay"]["n_steps"] == 100
+
+
+def run_script(root: Path, max_epochs: int, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), str(root), str(max_epochs), *args], capture_output=True,
+                          text=True, timeout=300, cwd=SCRIPT.parents[2])
+
+
+def test_kill_and_resume_keeps_the_exact_budget(tmp_path):
+    uninterrupted = tmp_path / "uninterrupted"
+    assert run_script(uninterrupted, 6).returncode == 0
+    killed = tmp_path / "killed"
+    r = run_script(killed, 6, "--kill-at", "2")
+    assert r.returncode == -9  # SIGKILL at the start of epoch 2: epochs 0 and 1 were checkpointed
+    before = load_checkpoint_file(killed / "checkpoints" / "last.ckpt")
+    assert before["epoch"] == 1
+    r = run_script(killed, 6, "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "env_steps=130 replay_steps=130" in r.stdout
+    assert collected_per_epoch(killed) == collected_per_epoch(uninterrupted) == [80, 100, 120, 130, 130, 130]
+
+
+def test_a_crash_while_saving_leaves_the_previous_pair_usable(tmp_path, monkeypatch):
+    trainer, module, dm = build(str(tmp_path), max_epochs=2)
+    trainer.fit(module, datamodule=dm)
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    good = last.read_bytes()
+
+    def crash(obj, f, *args, **kwargs):
+        f.write(b"partial")  # the start of a checkpoint, then the process dies
+        raise OSError("killed while saving")
+
+    trainer, module, dm = build(str(tmp_path), max_epochs=3)
+    monkeypatch.setattr(torch, "save", crash)
+    with pytest.raises(OSError, match="killed while saving"):
+        trainer.fit(module, datamodule=dm, ckpt_path=str(last))  # collects epoch 2, crashes saving it
+    monkeypatch.undo()
+    assert last.read_bytes() == good  # the previous checkpoint is untouched ...
+    assert not list(last.parent.glob(".*tmp*"))  # ... and no temp file is left behind
+    trainer, module, dm = build(str(tmp_path), max_epochs=3)
+    trainer.fit(module, datamodule=dm, ckpt_path=str(last))  # ... and its replay still matches it
+    assert dm.replay.n_steps == 120
