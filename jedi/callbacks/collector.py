@@ -8,8 +8,10 @@ from typing import Any
 
 import lightning as L
 import numpy as np
+import torch
 
 from jedi.envs import make_env
+from jedi.envs.snapshot import env_state, restore_env_state
 from jedi.policy import Policy, RandomPolicy
 
 
@@ -52,6 +54,10 @@ class EnvCollector(L.Callback):
 
     def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
         """Create the training environment."""
+        self._ensure_env()
+
+    def _ensure_env(self) -> None:
+        """Create the training environment once (seeded: its RNG then drives every reset)."""
         if self.env is None:
             self.env = make_env(self.game, train=True, seed=self.seed, **self.env_kwargs)
 
@@ -135,14 +141,23 @@ class EnvCollector(L.Callback):
         return steps
 
     def state_dict(self) -> dict[str, Any]:
-        """Env-step count, episodes, the open episode's running totals and the RNG state."""
-        return {"env_steps": self.env_steps, "episodes": self.episodes, "rng": self.rng.bit_generator.state,
-                "open_episode": {"return": self._episode_return, "length": self._episode_length,
-                                 "open": self._obs is not None}}
+        """Env-step count, episodes, RNG, and the open episode: its totals, observation and the env's snapshot."""
+        state = {"env_steps": self.env_steps, "episodes": self.episodes, "rng": self.rng.bit_generator.state,
+                 "open_episode": None}
+        if self._obs is not None:
+            state["open_episode"] = {"return": self._episode_return, "length": self._episode_length,
+                                     "obs": torch.from_numpy(self._obs.copy()), "env": env_state(self.env)}
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Resume counting from a checkpoint; an episode open at the checkpoint is cut (its env is gone)."""
+        """Resume from a checkpoint; the open episode continues exactly where the checkpoint left it."""
         self.env_steps = int(state["env_steps"])
         self.episodes = int(state["episodes"])
         self.rng.bit_generator.state = state["rng"]
         self._obs = None
+        episode = state["open_episode"]
+        if episode is not None:
+            self._ensure_env()
+            restore_env_state(self.env, episode["env"])
+            self._obs = episode["obs"].numpy().copy()
+            self._episode_return, self._episode_length = float(episode["return"]), int(episode["length"])

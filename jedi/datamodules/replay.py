@@ -86,7 +86,7 @@ class EpisodeReplay:
         """Record one environment step of the open episode and the observation it led to."""
         if not self._open:
             raise ReplayError("add_step without an open episode: call start_episode first")
-        for name, value in zip(STEP_FIELDS, (action, reward, terminated, truncated)):
+        for name, value in zip(STEP_FIELDS, (action, reward, terminated, truncated), strict=True):
             self.steps[name].write(self.n_steps, np.array([value], dtype=STEP_FIELDS[name]))
         self.frames.write(self.n_frames, next_obs[None])
         self.n_steps += 1

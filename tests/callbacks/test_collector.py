@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from jedi.checkpoint_io import load_checkpoint_file
+from jedi.datamodules.replay import EpisodeReplay
 
 from .collect_run import BUDGET, build
 
@@ -63,6 +64,16 @@ def test_kill_and_resume_keeps_the_exact_budget(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "env_steps=130 replay_steps=130" in r.stdout
     assert collected_per_epoch(killed) == collected_per_epoch(uninterrupted) == [80, 100, 120, 130, 130, 130]
+    # the resumed run continued the open episode and the RNG exactly: the same data as without the kill
+    replays = []
+    for root in (uninterrupted, killed):
+        replay = EpisodeReplay(root / "replay")
+        replay.load_state_dict(load_checkpoint_file(root / "checkpoints" / "last.ckpt")["OnlineReplayDataModule"]["replay"])
+        replays.append(replay)
+    np.testing.assert_array_equal(replays[0].lengths, replays[1].lengths)
+    for k in range(replays[0].n_episodes):
+        for name, value in replays[0].episode(k).items():
+            np.testing.assert_array_equal(value, replays[1].episode(k)[name], err_msg=f"episode {k} {name}")
 
 
 def test_a_crash_while_saving_leaves_the_previous_pair_usable(tmp_path, monkeypatch):
