@@ -1,0 +1,111 @@
+"""EDM identities, the training noise, the Karras schedule and the samplers."""
+
+import math
+
+import pytest
+import torch
+
+from jedi.models.diffusion import EDMPrecond, Sampler, TrainingNoise, karras_sigmas
+
+SIGMAS = torch.tensor([2e-3, 0.05, 0.3, 1.0, 4.0, 20.0])
+
+
+@pytest.mark.parametrize("sigma_data", [0.5, 1.0])
+def test_perfect_f_reconstructs_x0_at_every_sigma(sigma_data):
+    pre = EDMPrecond(sigma_data)
+    x0 = torch.randn(6, 16, 8, 8, dtype=torch.float64) * sigma_data
+    sigma = SIGMAS.double().view(-1, 1, 1, 1)
+    x_sigma = x0 + sigma * torch.randn_like(x0)
+    f_x = pre.target(x0, x_sigma, sigma)
+    torch.testing.assert_close(pre.denoised(x_sigma, sigma, f_x), x0)
+
+
+def test_denoiser_tends_to_the_data_as_sigma_goes_to_zero():
+    pre = EDMPrecond(1.0)
+    x0, eps, f_x = torch.randn(3, 4, 4, dtype=torch.float64), torch.randn(3, 4, 4, dtype=torch.float64), torch.ones(3, 4, 4)
+    errors = []
+    for s in (1.0, 1e-1, 1e-2, 1e-3, 1e-4):
+        sigma = torch.tensor(s, dtype=torch.float64)
+        errors.append((pre.denoised(x0 + sigma * eps, sigma, f_x) - x0).abs().max().item())
+    assert all(b < a for a, b in zip(errors, errors[1:], strict=False)) and errors[-1] < 1e-3
+
+
+def test_f_target_mse_is_edms_weighted_loss():
+    pre = EDMPrecond(0.5)
+    x0 = torch.randn(6, 3, 8, 8, dtype=torch.float64) * 0.5
+    sigma = SIGMAS.double().view(-1, 1, 1, 1)
+    x_sigma = x0 + sigma * torch.randn_like(x0)
+    f_x = torch.randn_like(x0)  # any network output
+    f_loss = ((f_x - pre.target(x0, x_sigma, sigma)) ** 2).mean(dim=(1, 2, 3))
+    weight = (sigma**2 + 0.5**2) / (sigma * 0.5) ** 2  # EDM's lambda(sigma)
+    edm_loss = (weight * (pre.denoised(x_sigma, sigma, f_x) - x0) ** 2).mean(dim=(1, 2, 3))
+    torch.testing.assert_close(f_loss, edm_loss)
+
+
+@pytest.mark.parametrize("sigma_data", [0.5, 1.0])
+def test_preconditioning_gives_unit_variance_input_and_target(sigma_data):
+    pre = EDMPrecond(sigma_data)
+    s = SIGMAS.double()
+    torch.testing.assert_close(pre.c_in(s) ** 2 * (s**2 + sigma_data**2), torch.ones_like(s))
+    target_var = ((1 - pre.c_skip(s)) ** 2 * sigma_data**2 + pre.c_skip(s) ** 2 * s**2) / pre.c_out(s) ** 2
+    torch.testing.assert_close(target_var, torch.ones_like(s))
+    torch.testing.assert_close(EDMPrecond.c_noise(s), s.log() / 4)
+
+
+def test_training_sigma_distribution():
+    noise = TrainingNoise()
+    sigma = noise.sample_sigma(200_000, generator=torch.Generator().manual_seed(0))
+    assert sigma.min() >= 2e-3 and sigma.max() <= 20.0
+    assert sigma.log().median().item() == pytest.approx(-0.4, abs=0.02)
+    assert sigma.log().std().item() == pytest.approx(1.2, abs=0.02)
+
+
+def test_offset_noise_is_shared_across_a_channel():
+    noise = TrainingNoise(offset_noise=0.3)
+    x0 = torch.zeros(4000, 2, 8, 8)
+    x = noise.add_noise(x0, torch.ones(4000), generator=torch.Generator().manual_seed(0))
+    per_channel_mean = x.mean(dim=(2, 3))  # (4000, 2): the offset survives averaging over pixels
+    assert per_channel_mean.var().item() == pytest.approx(0.09 + 1 / 64, rel=0.1)
+    assert x.var().item() == pytest.approx(1 + 0.09, rel=0.05)
+
+
+def test_karras_schedule():
+    s = karras_sigmas(3, 2e-3, 5.0, 7.0)
+    assert s.shape == (4,) and s[-1] == 0
+    assert s[0].item() == pytest.approx(5.0) and s[-2].item() == pytest.approx(2e-3)
+    assert torch.all(s[:-1] > s[1:])
+    mid = ((5.0 ** (1 / 7) + 0.5 * (2e-3 ** (1 / 7) - 5.0 ** (1 / 7))) ** 7)
+    assert s[1].item() == pytest.approx(mid, rel=1e-5)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_a_perfect_point_mass_denoiser_lands_on_the_data(order):
+    x0 = torch.randn(5, 16, 8, 8)
+    sampler = Sampler(num_steps=3, order=order)
+    x = sampler.sample(lambda x, sigma: x0, sampler.initial_noise(x0.shape))
+    torch.testing.assert_close(x, x0)
+
+
+def test_sampling_a_gaussian_with_its_ideal_denoiser_recovers_its_scale():
+    sigma_data = 0.5
+
+    def ideal(x, sigma):  # E[x0 | x_sigma] for x0 ~ N(0, sigma_data^2)
+        return x * sigma_data**2 / (sigma.view(-1, 1) ** 2 + sigma_data**2)
+
+    sampler = Sampler(num_steps=32, order=2, sigma_max=80.0)
+    g = torch.Generator().manual_seed(0)
+    x = sampler.sample(ideal, sampler.initial_noise((20_000, 8), generator=g), generator=g)
+    expected = sigma_data * 80 / math.sqrt(80**2 + sigma_data**2)  # the noise at sigma_max is not pure data scale
+    assert x.std().item() == pytest.approx(expected, rel=0.02)
+
+
+def test_churn_adds_seeded_noise():
+    def denoise(x, sigma):
+        return x * 0.5
+
+    start = torch.ones(4, 3)
+    plain = Sampler(num_steps=3).sample(denoise, start.clone())
+    churn_a = Sampler(num_steps=3, s_churn=1.0).sample(denoise, start.clone(), generator=torch.Generator().manual_seed(1))
+    churn_b = Sampler(num_steps=3, s_churn=1.0).sample(denoise, start.clone(), generator=torch.Generator().manual_seed(1))
+    assert not torch.allclose(plain, churn_a)
+    torch.testing.assert_close(churn_a, churn_b)
