@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from jedi.envs import make_env
+from jedi.envs import ATARI100K, make_env
 from jedi.envs.snapshot import env_state, restore_env_state
 
 
@@ -38,5 +38,21 @@ def test_restored_env_continues_exactly(game, kwargs):
     got = roll(fresh, actions)
     assert len(got) == len(expected)
     for (o1, *r1), (o2, *r2) in zip(expected, got, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+
+
+@pytest.mark.parametrize("game", list(ATARI100K))
+def test_every_atari100k_game_restores_exactly(game):
+    env = make_env(game, train=True, seed=11)
+    env.reset()
+    rng = np.random.default_rng(0)
+    roll(env, rng.integers(0, env.action_space.n, 40))
+    state = env_state(env)
+    actions = rng.integers(0, env.action_space.n, 100)
+    expected = roll(env, actions)
+    fresh = make_env(game, train=True, seed=5)
+    restore_env_state(fresh, state)
+    for (o1, *r1), (o2, *r2) in zip(expected, roll(fresh, actions), strict=True):
         np.testing.assert_array_equal(o1, o2)
         assert r1 == r2
