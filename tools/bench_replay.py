@@ -10,11 +10,11 @@ budget by default, ~1.2 GB of sparse files), then times `sample_segments` for DI
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 
 import numpy as np
+from benchlib import print_measurements
 
 from jedi.datamodules.online import diamond_phases
 from jedi.datamodules.replay import EpisodeReplay
@@ -65,12 +65,7 @@ def main() -> None:
         replay.state_dict()
         results["checkpoint_state_ms_after_100_steps"] = (time.perf_counter() - start) * 1e3
     results["replay_steps"] = args.steps
-    if args.json:
-        print(json.dumps(results, indent=2))
-        return
-    print(f"{'measurement':<52} {'value':>10}")
-    for key, value in results.items():
-        print(f"{key:<52} {value:>10.1f}")
+    print_measurements(results, args.json)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,12 @@ Prints one JSON object with --json, else a readable table. Ratios are the stable
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import time
 
 import numpy as np
+from benchlib import print_measurements
 
 from jedi.scoring.bootstrap import method_rng, stratified_resample
 from jedi.scoring.io import load_baselines
@@ -74,12 +74,7 @@ def main() -> None:
     }
     results["loop_over_vectorised_ratio"] = results["baselines_6x130_loop_s"] / results["baselines_6x130_vectorised_s"]
     results["reps"] = args.reps
-    if args.json:
-        print(json.dumps(results, indent=2))
-        return
-    print(f"{'measurement':<36} {'value':>10}")
-    for key, value in results.items():
-        print(f"{key:<36} {value:>10.3f}" if isinstance(value, float) else f"{key:<36} {value:>10}")
+    print_measurements(results, args.json)
 
 
 if __name__ == "__main__":
