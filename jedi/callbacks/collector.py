@@ -85,16 +85,18 @@ class EnvCollector(L.Callback):
         start, returns, lengths = time.perf_counter(), [], []
         if first:
             min_steps, max_steps, min_rewards = self.first_epoch
-            nonzero = [0]
 
-            def done(n: int) -> bool:
-                return n >= max_steps or (n >= min_steps and nonzero[0] >= min_rewards)
+            def stop(steps: int, nonzero: int) -> bool:
+                return steps >= max_steps or (steps >= min_steps and nonzero >= min_rewards)
 
-            steps = self._collect(replay, self._policy(pl_module, random=True), 0.0, done, returns, lengths, nonzero)
+            policy, epsilon = self._policy(pl_module, random=True), 0.0
         else:
-            target = self.steps_per_epoch
-            steps = self._collect(replay, self._policy(pl_module, random=False), self.epsilon, lambda n: n >= target,
-                                  returns, lengths, [0])
+
+            def stop(steps: int, nonzero: int) -> bool:
+                return steps >= self.steps_per_epoch
+
+            policy, epsilon = self._policy(pl_module, random=False), self.epsilon
+        steps = self._collect(replay, policy, epsilon, stop, returns, lengths)
         elapsed = time.perf_counter() - start
         logs = {"env/steps": float(self.env_steps), "env/episodes": float(self.episodes),
                 "env/collect_s": elapsed, "env/steps_per_s": steps / max(elapsed, 1e-9)}
@@ -107,15 +109,14 @@ class EnvCollector(L.Callback):
         replay: Any,
         policy: Policy,
         epsilon: float,
-        done: Callable[[int], bool],
+        stop: Callable[[int, int], bool],
         returns: list[float],
         lengths: list[int],
-        nonzero: list[int],
     ) -> int:
-        """Step until `done(steps)` or the budget; finished episodes' returns and lengths are appended."""
-        steps = 0
+        """Step until `stop(steps, non-zero rewards seen)` or the budget; finished episodes' returns and lengths are appended."""
+        steps = nonzero = 0
         first = np.array([False])
-        while not done(steps) and self.env_steps < self.budget:
+        while not stop(steps, nonzero) and self.env_steps < self.budget:
             if self._obs is None:
                 self._obs, _ = self.env.reset()  # seeded once, at creation: the env's RNG drives every reset
                 replay.start_episode(self._obs)
@@ -126,7 +127,7 @@ class EnvCollector(L.Callback):
                 action = int(self.rng.integers(self.env.action_space.n))
             obs, reward, terminated, truncated, _ = self.env.step(action)
             replay.add_step(action, float(reward), bool(terminated), bool(truncated), obs)
-            nonzero[0] += reward != 0
+            nonzero += reward != 0
             self._episode_return += float(reward)
             self._episode_length += 1
             self.env_steps += 1

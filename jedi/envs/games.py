@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Mapping
 from types import MappingProxyType
 
-from jedi.scoring.games import Game, UnknownGameError, canonical_game, games
+from jedi.scoring.games import Game, UnknownGameError, canonical_game, closest_name, games
 
 CATCH = "Catch"
 
@@ -27,9 +26,8 @@ def resolve_game(name: str) -> str:
         return canonical_game(name)
     except UnknownGameError:
         valid = valid_game_names()
-        by_lower = {n.lower(): n for n in valid}
-        close = difflib.get_close_matches(name.strip().lower(), by_lower, n=1, cutoff=0.6)
-        hint = f"did you mean {by_lower[close[0]]!r}? " if close else ""
+        close = closest_name(name, valid)
+        hint = f"did you mean {close!r}? " if close else ""
         raise UnknownGameError(f"unknown game {name!r}; {hint}valid names: {', '.join(valid)}") from None
 
 

@@ -65,12 +65,19 @@ def _by_key() -> dict[str, str]:
     return {_key(name): name for name in games()}
 
 
+def closest_name(name: str, candidates: list[str]) -> str | None:
+    """The candidate that `name` most likely misspells (compared without case or punctuation), if any is close."""
+    by_key = {_key(c): c for c in candidates}
+    close = difflib.get_close_matches(_key(name), by_key, n=1, cutoff=0.6)
+    return by_key[close[0]] if close else None
+
+
 def canonical_game(name: str) -> str:
     """The canonical name of a game given as `MsPacman`, `ms_pacman`, `ALE/MsPacman-v5`, ..."""
     found = _by_key().get(_key(name))
     if found is None:
-        close = difflib.get_close_matches(_key(name), _by_key(), n=1, cutoff=0.6)
-        hint = f"did you mean {_by_key()[close[0]]!r}?" if close else "valid names: " + ", ".join(games())
+        close = closest_name(name, list(games()))
+        hint = f"did you mean {close!r}?" if close else "valid names: " + ", ".join(games())
         raise UnknownGameError(f"unknown Atari100k game {name!r}; {hint}")
     return found
 
