@@ -19,7 +19,7 @@ from jedi.scoring.bootstrap import method_rng, stratified_resample
 from jedi.scoring.io import load_baselines
 from jedi.scoring.scores import MethodScores
 from jedi.scoring.subsets import derive_split
-from jedi.scoring.summary import _batch_metrics, summarize_all
+from jedi.scoring.summary import run_metrics, summarize_all
 
 
 def best_of(fn, repeat: int = 3) -> float:
@@ -38,7 +38,7 @@ def loop_bootstrap(methods: list[MethodScores], reps: int) -> None:
         runs, counts = m.flat_runs(list(m.game_means))
         rng = method_rng(0, m.name)
         for _ in range(reps):
-            _batch_metrics(stratified_resample(runs, counts, 1, rng), counts)
+            run_metrics(stratified_resample(runs, counts, 1, rng), counts)
 
 
 def synthetic(n_methods: int, runs_per_game: int) -> list[MethodScores]:

@@ -24,7 +24,7 @@ def subset_games(scores: MethodScores, split: Split, subset: str) -> tuple[list[
     return [g for g in wanted if g in scores.game_means], [g for g in wanted if g not in scores.game_means]
 
 
-def _batch_metrics(runs: np.ndarray, counts: np.ndarray) -> dict[str, np.ndarray]:
+def run_metrics(runs: np.ndarray, counts: np.ndarray) -> dict[str, np.ndarray]:
     """Run-based metrics of each row of runs: (batch, n) -> {name: (batch,)}."""
     per_game = metrics.game_means(runs, counts)  # (batch, n_games)
     return {
@@ -77,10 +77,10 @@ def summarize(
             row[f"{name}_ci"] = None
         if resampled is not None:
             sub_runs, sub_counts = scores.flat_runs(present)
-            point = _batch_metrics(sub_runs[None], sub_counts)
+            point = run_metrics(sub_runs[None], sub_counts)
             row["iqm"] = float(point["iqm"][0])
             row["optimality_gap"] = float(point["optimality_gap"][0])
-            boot[subset] = _batch_metrics(resampled[:, np.isin(game_of_run, present)], sub_counts)
+            boot[subset] = run_metrics(resampled[:, np.isin(game_of_run, present)], sub_counts)
             for name in RUN_METRICS:
                 row[f"{name}_ci"] = percentile_ci(boot[subset][name], confidence)
         out[subset] = row
