@@ -9,8 +9,13 @@ from jedi import __version__
 
 # subcommand -> (module with a `main(argv) -> int`, one-line help)
 COMMANDS = {
+    "fit": ("jedi.fit_command", "train an agent: `jedi fit --config configs/jedi.yaml`; resume with `--ckpt_path last`"),
+    "evaluate": ("jedi.fit_command", "the test protocol on a checkpoint: N episodes, scores.json, --record K GIFs"),
     "report": ("jedi.scoring.report", "score methods on Atari100k: HNS aggregates, AO/HO subsets, Sym-HNS, CIs, plots"),
 }
+
+
+LIGHTNING_COMMANDS = ("fit", "evaluate")  # LightningCLI subcommands: their module reads the subcommand itself
 
 
 def usage() -> str:
@@ -34,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"jedi: error: unknown command {argv[0]!r}\n\n{usage()}", file=sys.stderr)
         return 2
     module = importlib.import_module(COMMANDS[argv[0]][0])
-    return module.main(argv[1:])
+    return module.main(argv if argv[0] in LIGHTNING_COMMANDS else argv[1:])
 
 
 def console() -> None:

@@ -162,3 +162,8 @@ class EnvCollector(L.Callback):
             restore_env_state(self.env, episode["env"])
             self._obs = episode["obs"].numpy().copy()
             self._episode_return, self._episode_length = float(episode["return"]), int(episode["length"])
+
+
+def find_collector(trainer: L.Trainer) -> EnvCollector | None:
+    """The trainer's EnvCollector callback, if it has one."""
+    return next((c for c in trainer.callbacks if isinstance(c, EnvCollector)), None)

@@ -15,6 +15,7 @@ from torch.utils.data import DataLoader, IterableDataset
 
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
+from jedi.envs.games import resolve_game
 
 # PhaseBatches defines __len__ so progress bars know the epoch's length; it is exact here (num_workers=0).
 warnings.filterwarnings("ignore", message="Your `IterableDataset` has `__len__` defined")
@@ -70,10 +71,14 @@ class OnlineReplayDataModule(L.LightningDataModule):
 
     The replay lives in `replay_dir` (default `<trainer.default_root_dir>/replay`), beside the checkpoints,
     never inside them: `state_dict()` holds only lengths, a fingerprint and the sampler's RNG state.
+    `game` and `env` (keyword arguments of `jedi.envs.make_env`) name the environment the run collects from
+    and is evaluated on; `jedi fit` passes them to the collector.
     """
 
     def __init__(
         self,
+        game: str = "Breakout",
+        env: dict[str, Any] | None = None,
         replay_dir: str | None = None,
         frame_shape: tuple[int, int, int] = (64, 64, 3),
         phases: dict[str, Phase] | None = None,
@@ -81,6 +86,9 @@ class OnlineReplayDataModule(L.LightningDataModule):
         seed: int = 0,
     ) -> None:
         super().__init__()
+        self.game = resolve_game(game)
+        self.env = dict(env or {})
+        self.seed = seed
         self.replay_dir = replay_dir
         self.frame_shape = tuple(frame_shape)
         self.phases = diamond_phases() if phases is None else phases

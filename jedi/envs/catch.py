@@ -12,9 +12,6 @@ CATCH_ID = "jedi/Catch-v0"
 ROWS, COLUMNS, SIZE = 10, 5, 64
 BALL_RGB = np.array([255, 0, 0], dtype=np.uint8)
 PADDLE_RGB = np.array([0, 0, 255], dtype=np.uint8)  # ball and paddle in one cell: magenta
-# Nearest-neighbour scaling of the 10×5 grid: pixel (y, x) shows cell (_ROW_OF[y], _COLUMN_OF[x]).
-_ROW_OF = np.arange(SIZE) * ROWS // SIZE  # (64,)
-_COLUMN_OF = np.arange(SIZE) * COLUMNS // SIZE  # (64,)
 
 
 class CatchEnv(gymnasium.Env):
@@ -27,8 +24,13 @@ class CatchEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, render_mode: str | None = None) -> None:
-        self.observation_space = Box(low=0, high=255, shape=(SIZE, SIZE, 3), dtype=np.uint8)
+    def __init__(self, render_mode: str | None = None, size: int = SIZE) -> None:
+        if size < ROWS:
+            raise ValueError(f"Catch needs size >= {ROWS} pixels to show its {ROWS} rows, got {size}")
+        self.observation_space = Box(low=0, high=255, shape=(size, size, 3), dtype=np.uint8)
+        # nearest-neighbour scaling of the 10x5 grid: pixel (y, x) shows cell (row_of[y], column_of[x])
+        self._row_of = np.arange(size) * ROWS // size  # (size,)
+        self._column_of = np.arange(size) * COLUMNS // size  # (size,)
         self.action_space = Discrete(3)
         self.render_mode = render_mode
         self.ball = (0, 0)
@@ -55,11 +57,11 @@ class CatchEnv(gymnasium.Env):
         return self.render(), reward, terminated, False, self._info()
 
     def render(self) -> np.ndarray:
-        """The board as a (64, 64, 3) uint8 image: ball red, paddle blue, on black."""
+        """The board as a (size, size, 3) uint8 image: ball red, paddle blue, on black."""
         grid = np.zeros((ROWS, COLUMNS, 3), dtype=np.uint8)  # (10, 5, 3)
         grid[ROWS - 1, self.paddle] = PADDLE_RGB
         grid[self.ball] |= BALL_RGB
-        return grid[_ROW_OF][:, _COLUMN_OF]  # (64, 64, 3)
+        return grid[self._row_of][:, self._column_of]  # (size, size, 3)
 
     def _info(self) -> dict[str, Any]:
         return {"lives": 1, "frames": self.steps, "life_loss": False}

@@ -22,6 +22,7 @@ class EpisodeResult:
 
     ret: float
     length: int
+    frames: np.ndarray | None = None  # (length + 1, H, W, 3) uint8 when recorded
 
 
 def evaluate(
@@ -49,13 +50,14 @@ def run_episodes(
     num_envs: int = 8,
     seed: int = 0,
     vectorization: Vectorization = "sync",
+    record: int = 0,
     **env_kwargs: Any,
 ) -> list[EpisodeResult]:
     """Return and length of episodes 0..episodes-1 (seeds `seed + k`), run on `num_envs` envs in parallel.
 
     Each env slot runs the next episode not yet started when its episode ends, and is parked (its steps cost
     nothing, its output is ignored) once all have started, so every episode runs to its end whatever its length:
-    no bias toward short ones.
+    no bias toward short ones. The first `record` episodes keep their frames.
     The result does not depend on `num_envs` for a policy that acts on each row of the batch independently.
     """
     if episodes < 1 or num_envs < 1:
@@ -63,7 +65,7 @@ def run_episodes(
     n = min(num_envs, episodes)
     vec = _vector_env(game, n, vectorization, env_kwargs)
     try:
-        return _run(vec, policy, episodes, seed)
+        return _run(vec, policy, episodes, seed, record)
     finally:
         vec.close()
 
@@ -106,7 +108,7 @@ def _vector_env(game: str, n: int, vectorization: Vectorization, env_kwargs: dic
     raise ValueError(f"vectorization must be 'sync' or 'async', got {vectorization!r}")
 
 
-def _run(vec: VectorEnv, policy: Policy, episodes: int, seed: int) -> list[EpisodeResult]:
+def _run(vec: VectorEnv, policy: Policy, episodes: int, seed: int, record: int = 0) -> list[EpisodeResult]:
     n = vec.num_envs
     parked = -1
     episode = np.arange(n)  # (n,) the episode each slot runs, `parked` once all have started
@@ -116,14 +118,19 @@ def _run(vec: VectorEnv, policy: Policy, episodes: int, seed: int) -> list[Episo
     results: dict[int, EpisodeResult] = {}
     obs, _ = vec.reset(seed=[seed + k for k in range(n)])  # (n, H, W, 3)
     first = np.ones(n, dtype=bool)  # (n,)
+    frames: dict[int, list[np.ndarray]] = {}  # episode -> its frames so far, for episodes < record
     while len(results) < episodes:
+        for i in np.flatnonzero((episode >= 0) & (episode < record)):
+            frames.setdefault(int(episode[i]), []).append(obs[i].copy())
         actions = np.asarray(policy.act(obs, first), dtype=np.int64)  # (n,)
         obs, reward, terminated, truncated, _ = vec.step(actions)
         ret += reward
         length += 1
         ended = terminated | truncated  # (n,) never true for a parked slot
         for i in np.flatnonzero(ended):
-            results[int(episode[i])] = EpisodeResult(float(ret[i]), int(length[i]))
+            k = int(episode[i])
+            clip = np.stack([*frames.pop(k), obs[i]]) if k < record else None  # (length + 1, H, W, 3)
+            results[k] = EpisodeResult(float(ret[i]), int(length[i]), clip)
             ret[i], length[i] = 0.0, 0
             episode[i] = next_episode if next_episode < episodes else parked
             next_episode += 1

@@ -37,3 +37,9 @@ def ale_id(game: str) -> str:
     if name == CATCH:
         raise UnknownGameError(f"{game!r} is not an Atari100k game; make_env(\"Catch\") makes Catch")
     return f"ALE/{name}-v5"
+
+
+def num_actions(game: str) -> int:
+    """Size of the game's (minimal) action set: 3 for Catch, the Atari100k table's count otherwise."""
+    name = resolve_game(game)
+    return 3 if name == CATCH else ATARI100K[name].num_actions

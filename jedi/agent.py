@@ -1,0 +1,133 @@
+"""The `Agent` LightningModule the Trainer fits: each epoch, D(+E) updates, then R(+E), then the actor-critic."""
+
+from __future__ import annotations
+
+import math
+import random
+from collections import defaultdict
+from dataclasses import asdict, is_dataclass
+from typing import Any
+
+import lightning as L
+import torch
+from torch import nn
+
+from jedi.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent_policy import AgentPolicy
+from jedi.models.dynamics import Dynamics, LatentDiffusion
+from jedi.world_model import RewardEndConfig, WorldModel, WorldModelOptim
+
+PHASES = ("world_model", "reward_end", "actor_critic")
+
+
+def plain(value: Any) -> Any:
+    """A hyperparameter as plain data (dataclasses as dicts, modules as their class path): weights_only-loadable."""
+    if is_dataclass(value) and not isinstance(value, type):
+        return asdict(value)
+    if isinstance(value, nn.Module):
+        return {"class_path": f"{type(value).__module__}.{type(value).__qualname__}"}
+    return value
+
+
+class Agent(L.LightningModule):
+    """A `WorldModel` (dynamics plugin + R) and an `ActorCritic`, trained by phase with manual optimization.
+
+    Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
+    warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
+    """
+
+    def __init__(
+        self,
+        num_actions: int = 4,
+        dynamics: Dynamics | None = None,
+        reward_end: RewardEndConfig | None = None,
+        world_model_optim: WorldModelOptim | None = None,
+        actor_critic: ActorCriticConfig | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        for key, value in list(self.hparams.items()):
+            self.hparams[key] = plain(value)
+        self.automatic_optimization = False
+        dynamics = dynamics if dynamics is not None else LatentDiffusion(num_actions)
+        self.world_model = WorldModel(dynamics, num_actions, reward_end, world_model_optim)
+        in_features = math.prod(dynamics.state_shape)
+        self.actor_critic = ActorCritic(num_actions, in_features, actor_critic)
+        self.num_actions = num_actions
+        self.max_grad_norm = {"world_model": self.world_model.optim.dynamics.max_grad_norm,
+                              "reward_end": self.world_model.optim.reward_end.max_grad_norm,
+                              "actor_critic": self.actor_critic.config.optim.max_grad_norm}
+        self._logs: dict[str, list[float]] = defaultdict(list)
+
+    def configure_optimizers(self) -> tuple[list[torch.optim.Optimizer], list[Any]]:
+        """One optimizer and warm-up scheduler per phase, in PHASES order."""
+        optims = self.world_model.make_optimizers() | {"actor_critic": self.actor_critic.make_optimizer()}
+        return [optims[p][0] for p in PHASES], [optims[p][1] for p in PHASES]
+
+    def phase_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """(loss, logs) of the batch's phase."""
+        phase = batch["phase"]
+        if phase == "world_model":
+            return self.world_model.dynamics_loss(batch)
+        if phase == "reward_end":
+            return self.world_model.reward_end_loss(batch)
+        if phase == "actor_critic":
+            return self.actor_critic.loss(batch, self.world_model)
+        raise ValueError(f"unknown phase {phase!r}; expected one of {PHASES}")
+
+    def training_step(self, batch: dict[str, Any], batch_idx: int) -> None:
+        """One update of the batch's component: backward, clip, step, warm-up schedule; logs kept for the epoch."""
+        phase = batch["phase"]
+        index = PHASES.index(phase)
+        optimizer, scheduler = self.optimizers()[index], self.lr_schedulers()[index]
+        loss, logs = self.phase_loss(batch)
+        optimizer.zero_grad(set_to_none=True)
+        self.manual_backward(loss)
+        self.clip_gradients(optimizer, gradient_clip_val=self.max_grad_norm[phase], gradient_clip_algorithm="norm")
+        optimizer.step()
+        scheduler.step()
+        for key, value in logs.items():
+            self._logs[f"{phase}/{key}"].append(value)
+
+    def on_train_batch_end(self, outputs: Any, batch: dict[str, Any], batch_idx: int) -> None:
+        """After the epoch's last update, log the epoch (before the callbacks' epoch-end hooks read the metrics)."""
+        if batch_idx + 1 >= self.trainer.num_training_batches:
+            self.log_epoch()
+
+    def log_epoch(self) -> None:
+        """Log the epoch's mean of every component's logs and each optimizer's learning rate."""
+        logs = {key: sum(values) / len(values) for key, values in self._logs.items()}
+        for phase, optimizer in zip(PHASES, self.optimizers(), strict=True):
+            logs[f"lr/{phase}"] = optimizer.param_groups[0]["lr"]
+        self._logs.clear()
+        self.log_dict(logs, on_step=False, on_epoch=True)
+
+    def collection_policy(self) -> AgentPolicy:
+        """The policy the collector runs in the real env (it adds its own epsilon)."""
+        return AgentPolicy(self.world_model, self.actor_critic.net, seed=random.randrange(2**63))
+
+    def evaluation_policy(self, seed: int) -> AgentPolicy:
+        """The test-time policy: actions sampled from pi, seeded."""
+        return AgentPolicy(self.world_model, self.actor_critic.net, seed=seed)
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        """Store the global RNG states (python, torch) so a resumed run draws the same numbers."""
+        checkpoint["rng"] = {"python": random.getstate(), "torch": torch.get_rng_state()}
+        if torch.cuda.is_available():
+            checkpoint["rng"]["cuda"] = torch.cuda.get_rng_state_all()
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        """Restore the RNG states saved by on_save_checkpoint."""
+        rng = checkpoint.get("rng")
+        if rng is None:
+            return
+        random.setstate(_as_python_state(rng["python"]))
+        torch.set_rng_state(rng["torch"])
+        if "cuda" in rng and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(rng["cuda"])
+
+
+def _as_python_state(state: Any) -> tuple:
+    """random.getstate() survives torch.save as nested lists/tuples; setstate wants tuples."""
+    version, internal, gauss = state
+    return int(version), tuple(int(x) for x in internal), gauss

@@ -1,0 +1,66 @@
+"""The reward/termination model R: residual blocks with AdaGN on the action, an LSTM, reward-class and end heads."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from jedi.models.blocks import ResBlock, conv3x3
+
+LSTMState = tuple[torch.Tensor, torch.Tensor]  # (h, c), each (1, B, hidden)
+
+
+class RewardEndModel(nn.Module):
+    """Logits of the reward class {-1, 0, 1} and of termination for each step of a latent sequence.
+
+    `pair=False` (the paper's algorithm) reads (z_t, a_t); `pair=True` (DIAMOND's) reads (z_t, z_{t+1}, a_t).
+    """
+
+    def __init__(
+        self,
+        num_actions: int,
+        state_shape: tuple[int, int, int] = (16, 8, 8),
+        channels: int = 32,
+        depths: tuple[int, ...] = (2, 2, 2, 2),
+        cond_dim: int = 128,
+        lstm_dim: int = 512,
+        pair: bool = False,
+    ) -> None:
+        super().__init__()
+        c, h, w = state_shape
+        self.pair = pair
+        self.act_emb = nn.Embedding(num_actions, cond_dim)
+        self.conv_in = conv3x3(2 * c if pair else c, channels)
+        self.blocks = nn.ModuleList(ResBlock(channels, channels, cond_dim) for _ in range(sum(depths)))
+        self.lstm = nn.LSTM(channels * h * w, lstm_dim, batch_first=True)
+        self.head = nn.Sequential(nn.Linear(lstm_dim, lstm_dim), nn.SiLU(), nn.Linear(lstm_dim, 3 + 2, bias=False))
+
+    def forward(
+        self, z: torch.Tensor, actions: torch.Tensor, z_next: torch.Tensor | None = None, state: LSTMState | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, LSTMState]:
+        """z (B, T, C, H, W), actions (B, T)[, z_next (B, T, C, H, W)] -> reward logits (B, T, 3), end logits (B, T, 2), state."""
+        b, t = actions.shape
+        x = torch.cat([z, z_next], dim=2) if self.pair else z  # (B, T, C', H, W)
+        cond = self.act_emb(actions).flatten(0, 1)  # (B T, cond_dim)
+        x = self.conv_in(x.flatten(0, 1))  # (B T, channels, H, W)
+        for block in self.blocks:
+            x = block(x, cond)  # (B T, channels, H, W)
+        out, state = self.lstm(x.reshape(b, t, -1), state)  # (B, T, lstm_dim)
+        logits = self.head(out)  # (B, T, 5)
+        return logits[..., :3], logits[..., 3:], state
+
+
+def reward_class(reward: torch.Tensor) -> torch.Tensor:
+    """Raw rewards -> class indices of sign(r) in {-1, 0, 1}: 0, 1, 2."""
+    return reward.sign().long() + 1
+
+
+def reward_end_loss(
+    reward_logits: torch.Tensor, end_logits: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor, mask: torch.Tensor
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """(loss, logs): cross-entropy of the reward class and of termination over the masked steps; logits (B, T, K)."""
+    ce = nn.functional.cross_entropy
+    loss_reward = ce(reward_logits[mask], reward_class(reward[mask]))
+    loss_end = ce(end_logits[mask], terminated[mask].long())
+    loss = loss_reward + loss_end
+    return loss, {"loss_reward": loss_reward.item(), "loss_end": loss_end.item(), "loss": loss.item()}

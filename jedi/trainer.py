@@ -1,0 +1,63 @@
+"""`JediTrainer`: Lightning's Trainer plus the `evaluate` subcommand (the final test protocol on a checkpoint)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+
+from jedi.callbacks.collector import find_collector
+from jedi.callbacks.evaluation import run_evaluation
+from jedi.checkpoint_io import CheckpointError, load_checkpoint_file
+
+
+def resolve_checkpoint(ckpt_path: str, run_dir: Path) -> Path:
+    """`last` -> `<run>/checkpoints/last.ckpt`; any other value is a path."""
+    return run_dir / "checkpoints" / "last.ckpt" if ckpt_path == "last" else Path(ckpt_path)
+
+
+def collected_steps(checkpoint: dict[str, Any]) -> int:
+    """Env steps the run had collected when the checkpoint was written (0 without a collector state)."""
+    for state in checkpoint.get("callbacks", {}).values():
+        if isinstance(state, dict) and "env_steps" in state:
+            return int(state["env_steps"])
+    return 0
+
+
+class JediTrainer(L.Trainer):
+    """A Trainer whose `evaluate` method is the `jedi evaluate` subcommand."""
+
+    def evaluate(
+        self,
+        model: L.LightningModule,
+        datamodule: L.LightningDataModule,
+        ckpt_path: str = "last",
+        episodes: int = 100,
+        num_envs: int = 8,
+        record: int = 0,
+        seed: int = 0,
+        output: str | None = None,
+    ) -> dict[str, Any]:
+        """Run `episodes` test episodes (DESIGN.md §3) with the checkpoint's policy; write scores.json and `record` GIFs.
+
+        Args:
+            ckpt_path: checkpoint to evaluate (`last`: the run's `checkpoints/last.ckpt`).
+            episodes: number of test episodes (the paper: 100).
+            num_envs: environments run in parallel, the policy batched over them.
+            record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
+            seed: episode k is reset with seed `seed + k`; the policy's sampling is seeded with it too.
+            output: where to write the score JSON (default `<run>/scores.json`).
+        """
+        run_dir = Path(self.default_root_dir)
+        path = resolve_checkpoint(ckpt_path, run_dir)
+        checkpoint = load_checkpoint_file(path)
+        if "state_dict" not in checkpoint:
+            raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict)")
+        model.load_state_dict(checkpoint["state_dict"])
+        model.to(self.strategy.root_device).eval()
+        collector = find_collector(self)
+        steps = collected_steps(checkpoint) or (collector.env_steps if collector else 0)
+        return run_evaluation(model, game=datamodule.game, env_kwargs=datamodule.env, run_seed=datamodule.seed,
+                              env_steps=steps, run_dir=run_dir, episodes=episodes, num_envs=num_envs, record=record,
+                              seed=seed, output=Path(output) if output else None)

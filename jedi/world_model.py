@@ -1,0 +1,81 @@
+"""The `WorldModel` LightningModule: a dynamics plugin and the reward/termination model R, each with its optimizer."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import lightning as L
+import torch
+
+from jedi.models.dynamics import Dynamics
+from jedi.models.reward_end import RewardEndModel, reward_end_loss
+from jedi.optim import Optim, OptimConfig, component_optimizer
+
+
+@dataclass
+class RewardEndConfig:
+    """R's architecture (DESIGN.md §4): res blocks [2,2,2,2] x 32 channels, conditioning 128, LSTM 512."""
+
+    channels: int = 32
+    depths: tuple[int, ...] = (2, 2, 2, 2)
+    cond_dim: int = 128
+    lstm_dim: int = 512
+    pair: bool = False  # True: DIAMOND's (z_t, z_{t+1}) input instead of the paper's z_t
+
+
+def dynamics_optim_default() -> OptimConfig:
+    """D's optimizer: warm-up 1000 steps, grad-norm clip 1.0."""
+    return OptimConfig(warmup_steps=1000, max_grad_norm=1.0)
+
+
+@dataclass
+class WorldModelOptim:
+    """The optimizers of D(+E) and R(+E)."""
+
+    dynamics: OptimConfig = field(default_factory=dynamics_optim_default)
+    reward_end: OptimConfig = field(default_factory=OptimConfig)
+
+
+class WorldModel(L.LightningModule):
+    """Dynamics (with its encoder) and R: `dynamics_loss` and `reward_end_loss` return (loss, logs) on a batch."""
+
+    def __init__(
+        self,
+        dynamics: Dynamics,
+        num_actions: int,
+        reward_end: RewardEndConfig | None = None,
+        optim: WorldModelOptim | None = None,
+    ) -> None:
+        super().__init__()
+        self.dynamics = dynamics
+        cfg = reward_end or RewardEndConfig()
+        self.reward_end = RewardEndModel(num_actions, dynamics.state_shape, cfg.channels, tuple(cfg.depths), cfg.cond_dim,
+                                         cfg.lstm_dim, cfg.pair)
+        self.optim = optim or WorldModelOptim()
+
+    def encode(self, obs: torch.Tensor) -> torch.Tensor:
+        """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape)."""
+        return self.dynamics.encode(obs)
+
+    def dynamics_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """(loss, logs) of the dynamics model on a world-model batch."""
+        return self.dynamics.loss(batch)
+
+    def reward_end_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """(loss, logs) of R on a reward/end batch; the states carry gradient into the encoder."""
+        states = self.encode(batch["obs"])  # (B, L, *S)
+        mask = batch["mask_step"]
+        if self.reward_end.pair:
+            rew, end, _ = self.reward_end(states[:, :-1], batch["action"][:, :-1], states[:, 1:])
+            return reward_end_loss(rew, end, batch["reward"][:, :-1], batch["terminated"][:, :-1], mask[:, :-1])
+        rew, end, _ = self.reward_end(states, batch["action"])  # (B, L, 3), (B, L, 2)
+        return reward_end_loss(rew, end, batch["reward"], batch["terminated"], mask)
+
+    def make_optimizers(self) -> dict[str, Optim]:
+        """{"world_model": D(+E), "reward_end": R(+E)}; E sits in both at the dynamics' encoder lr scale."""
+        encoder, scale = self.dynamics.encoder_parameters(), self.dynamics.encoder_lr_scale
+        return {
+            "world_model": component_optimizer(self, self.dynamics.model_parameters(), self.optim.dynamics, encoder, scale),
+            "reward_end": component_optimizer(self, self.reward_end.parameters(), self.optim.reward_end, encoder, scale),
+        }
