@@ -15,6 +15,7 @@ from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 
 from jedi.agent import Agent
 from jedi.callbacks import EnvCollector, FinalEvaluation, ProgressLine
+from jedi.callbacks.checkpoint import EpochCheckpoint
 from jedi.checkpoint_io import AtomicCheckpointIO, CheckpointError
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.replay import ReplayError
@@ -64,7 +65,7 @@ class JediCLI(LightningCLI):
     def add_arguments_to_parser(self, parser: LightningArgumentParser) -> None:
         """The run's callbacks as top-level keys, and the values derived from the game and the seed."""
         parser.add_lightning_class_args(EnvCollector, "collector")
-        parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
+        parser.add_lightning_class_args(EpochCheckpoint, "checkpoint")
         parser.add_lightning_class_args(ModelCheckpoint, "periodic_checkpoint")
         parser.add_lightning_class_args(ProgressLine, "progress")
         parser.add_lightning_class_args(FinalEvaluation, "evaluation")
@@ -82,7 +83,7 @@ class JediCLI(LightningCLI):
 
     def before_instantiate_classes(self) -> None:
         """Default run directory from the game and seed; checkpoints inside it; dataloaders reloaded every epoch."""
-        cfg = self.config[self.subcommand]
+        cfg = self.config[self.subcommand] if self.subcommand else self.config
         trainer = cfg.trainer
         if not trainer.default_root_dir:
             trainer.default_root_dir = f"runs/{cfg.data.game}-seed{seed_value(cfg.seed_everything)}"

@@ -38,6 +38,7 @@ class JediTrainer(L.Trainer):
         record: int = 0,
         seed: int = 0,
         output: str | None = None,
+        weights_only: bool | None = None,
     ) -> dict[str, Any]:
         """Run `episodes` test episodes (DESIGN.md §3) with the checkpoint's policy; write scores.json and `record` GIFs.
 
@@ -48,6 +49,8 @@ class JediTrainer(L.Trainer):
             record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
             seed: episode k is reset with seed `seed + k`; the policy's sampling is seeded with it too.
             output: where to write the score JSON (default `<run>/scores.json`).
+            weights_only: accepted so that a run's saved fit config works here; checkpoints are always loaded
+                with `weights_only=True`.
         """
         run_dir = Path(self.default_root_dir)
         path = resolve_checkpoint(ckpt_path, run_dir)

@@ -89,3 +89,16 @@ def test_bad_arguments() -> None:
         evaluate(PixelHashPolicy(3), "Catch", episodes=0)
     with pytest.raises(ValueError, match="vectorization"):
         evaluate(PixelHashPolicy(3), "Catch", episodes=2, vectorization="threads")  # type: ignore[arg-type]
+
+
+def test_recorded_episodes_are_the_frames_the_policy_saw() -> None:
+    policy = RecordingPolicy(3)
+    results = run_episodes(policy, "Catch", episodes=5, num_envs=2, seed=4, record=3)
+    assert [r.frames is not None for r in results] == [True, True, True, False, False]
+    for r in results[:3]:
+        assert r.frames.shape == (r.length + 1, 64, 64, 3) and r.frames.dtype == np.uint8
+        assert not np.array_equal(r.frames[-1], r.frames[0])  # the final frame is there, not the reset one again
+    alone = run_episodes(PixelHashPolicy(3), "Catch", episodes=3, num_envs=1, seed=4, record=3)
+    for a, b in zip(alone, results, strict=False):
+        assert np.array_equal(a.frames, b.frames)  # the same episode, whatever slot ran it
+    assert np.array_equal(results[0].frames[0], policy.seen[0][0][0])  # the first frame is the reset observation

@@ -1,0 +1,113 @@
+"""JEDI's latent diffusion: the stop-gradient target, gradients into E, random switching, the latent range."""
+
+import random
+
+import pytest
+import torch
+
+from tests.models.tiny import random_batch, randomize_output_layer, tiny_dynamics
+
+
+def test_the_target_latent_carries_no_gradient_while_the_conditioning_latents_do():
+    torch.manual_seed(0)
+    d = tiny_dynamics()
+    randomize_output_layer(d)
+    z_cond = torch.randn(4, 4, 4, 8, 8, requires_grad=True)
+    z_target = torch.randn(4, 4, 8, 8, requires_grad=True)
+    loss, _ = d.term(z_cond, torch.zeros(4, 4, dtype=torch.long), z_target, torch.ones(4, dtype=torch.bool))
+    loss.backward()
+    assert z_target.grad is None
+    assert z_cond.grad is not None and z_cond.grad.abs().sum() > 0
+
+
+def test_the_encoder_learns_from_the_loss_only_through_the_conditioning_frames():
+    torch.manual_seed(0)
+    d = tiny_dynamics(random_switch=0.0)
+    randomize_output_layer(d)
+    batch = random_batch("world_model", 4, 5)  # 4 conditioning frames + 1 target: one loss term
+    pixels = []
+    original = d.encoder.forward
+
+    def spy(x):  # E's input pixels as a leaf, to read the gradient each frame receives
+        x = x.detach().requires_grad_()
+        pixels.append(x)
+        return original(x)
+
+    d.encoder.forward = spy
+    loss, _ = d.loss(batch)
+    loss.backward()
+    grad = pixels[0].grad.view(4, 5, 3, 16, 16)  # (B, L, 3, H, W) gradient on E's input frames
+    assert grad[:, :4].abs().sum() > 0  # the conditioning frames
+    assert grad[:, 4].abs().sum() == 0  # the target frame: stop-gradient
+    assert all(p.grad is not None for p in d.encoder.parameters())
+
+
+@pytest.mark.parametrize(("p", "n"), [(0.0, 20), (0.5, 200), (1.0, 20)])
+def test_random_switching_happens_with_its_probability(p, n):
+    torch.manual_seed(0)
+    random.seed(0)
+    d = tiny_dynamics(random_switch=p)
+    batch = random_batch("world_model", 1, 6)
+    switched = sum(d.loss(batch)[1]["switched"] for _ in range(n))
+    expected, sd = n * p, (n * p * (1 - p)) ** 0.5
+    assert abs(switched - expected) <= 4 * sd + 1e-9
+
+
+def test_a_switched_second_term_is_conditioned_on_ds_prediction():
+    d = tiny_dynamics()
+    randomize_output_layer(d, scale=1.0)
+    batch = random_batch("world_model", 4, 6)
+    logs = {}
+    for p in (0.0, 1.0):
+        d.random_switch = p
+        torch.manual_seed(1)  # same noise in both runs
+        logs[p] = d.loss(batch)[1]
+    assert logs[0.0]["loss_term1"] == logs[1.0]["loss_term1"]
+    assert logs[0.0]["loss_term2"] != logs[1.0]["loss_term2"]
+    assert (logs[0.0]["switched"], logs[1.0]["switched"]) == (0.0, 1.0)
+
+
+def test_masked_targets_do_not_count():
+    torch.manual_seed(0)
+    d = tiny_dynamics(random_switch=0.0)
+    randomize_output_layer(d)
+    batch = random_batch("world_model", 4, 5)
+    batch["mask_obs"][:2, 4] = False  # the targets of the first two segments are padding
+    torch.manual_seed(3)
+    masked, _ = d.loss(batch)
+    changed = dict(batch, obs=batch["obs"].clone())
+    changed["obs"][:2, 4] = 255 - changed["obs"][:2, 4]
+    torch.manual_seed(3)
+    assert torch.equal(d.loss(changed)[0], masked)
+
+
+def test_latents_and_imagined_latents_stay_inside_the_clamp():
+    torch.manual_seed(0)
+    d = tiny_dynamics()
+    with torch.no_grad():
+        for p in d.parameters():
+            p.mul_(50)
+    randomize_output_layer(d, scale=50.0)
+    z = d.encode(random_batch("world_model", 8, 4)["obs"])  # (8, 4, 4, 8, 8)
+    assert z.shape == (8, 4, *d.state_shape) and z.abs().max() <= 3.0
+    assert z.abs().max() > 2.0  # the clamp was exercised, not just a small output
+    z_next = d.imagine_step(z, torch.zeros(8, 4, dtype=torch.long))
+    assert z_next.shape == (8, *d.state_shape) and z_next.abs().max() <= 3.0 + 1e-5  # the last Euler step lands on D
+
+
+def test_imagine_step_is_seeded_by_its_generator():
+    d = tiny_dynamics(s_churn=1.0)
+    randomize_output_layer(d)
+    z = torch.randn(2, 4, *d.state_shape).clamp(-3, 3)
+    a = torch.zeros(2, 4, dtype=torch.long)
+    one = d.imagine_step(z, a, torch.Generator().manual_seed(5))
+    two = d.imagine_step(z, a, torch.Generator().manual_seed(5))
+    other = d.imagine_step(z, a, torch.Generator().manual_seed(6))
+    assert torch.equal(one, two) and not torch.equal(one, other)
+
+
+def test_state_shape_follows_the_encoder():
+    assert tiny_dynamics().state_shape == (4, 8, 8)
+    from jedi.models.dynamics import LatentDiffusion
+
+    assert LatentDiffusion(4).state_shape == (16, 8, 8)  # the paper's 16x8x8 = 1024-dim latent

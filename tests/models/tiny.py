@@ -1,0 +1,37 @@
+"""Tiny instances of the project's models, small enough for unit tests on CPU."""
+
+from __future__ import annotations
+
+import torch
+
+from jedi.models.dynamics import LatentDiffusion
+
+FRAME = 16  # test frames are 16x16; one 2x pool gives 8x8 latents like the paper's
+
+
+def tiny_dynamics(num_actions: int = 3, **kwargs) -> LatentDiffusion:
+    """JEDI's latent diffusion at 16x16 frames, 4-channel latents, 16 denoiser channels."""
+    args = {"encoder_channels": (8, 4), "encoder_downsample": (True, False), "channels": 16, "cond_dim": 16,
+            "frame_size": FRAME} | kwargs
+    return LatentDiffusion(num_actions, **args)
+
+
+def random_batch(phase: str, batch: int, length: int, num_actions: int = 3, seed: int = 0) -> dict:
+    """A batch as OnlineReplayDataModule yields it, filled with random frames, actions, rewards and ends."""
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "phase": phase,
+        "obs": torch.randint(0, 256, (batch, length, 3, FRAME, FRAME), dtype=torch.uint8, generator=g),
+        "action": torch.randint(0, num_actions, (batch, length), generator=g),
+        "reward": torch.randint(-1, 2, (batch, length), generator=g).float() * 3,
+        "terminated": torch.rand(batch, length, generator=g) < 0.2,
+        "truncated": torch.zeros(batch, length, dtype=torch.bool),
+        "mask_obs": torch.ones(batch, length, dtype=torch.bool),
+        "mask_step": torch.ones(batch, length, dtype=torch.bool),
+    }
+
+
+def randomize_output_layer(dynamics: LatentDiffusion, scale: float = 0.1) -> None:
+    """Give D's zero-initialised output conv random weights, so gradients flow through F from the start."""
+    with torch.no_grad():
+        dynamics.denoiser.conv_out.weight.normal_(0, scale)

@@ -1,0 +1,111 @@
+"""`jedi fit` and `jedi evaluate` run as a user runs them: real ALE Breakout with configs/debug.yaml, in subprocesses."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from jedi.scoring.io import read_run_dirs
+
+ROOT = Path(__file__).resolve().parents[1]
+DEBUG = ROOT / "configs" / "debug.yaml"
+
+
+def jedi(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """Run `python -m jedi ARGS` from the repository root."""
+    done = subprocess.run([sys.executable, "-m", "jedi", *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    if check and done.returncode != 0:
+        raise AssertionError(f"jedi {' '.join(args)} exited {done.returncode}:\n{done.stderr[-3000:]}")
+    return done
+
+
+def replay_steps(run: Path) -> int:
+    """Steps in the replay as the run's last checkpoint records it."""
+    checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
+    return int(checkpoint["OnlineReplayDataModule"]["replay"]["n_steps"])
+
+
+@pytest.fixture(scope="module")
+def debug_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    run = tmp_path_factory.mktemp("debug") / "run"
+    return run, jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run))
+
+
+def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
+    run, done = debug_run
+    for name in ("config.yaml", "checkpoints/last.ckpt", "replay/frames.u8", "scores.json", "csv/metrics.csv"):
+        assert (run / name).is_file(), name
+    assert any((run / "tensorboard").glob("events.out.tfevents.*"))
+    with (run / "csv" / "metrics.csv").open() as f:
+        columns = set(next(csv.reader(f)))
+    for column in ("world_model/loss", "reward_end/loss", "actor_critic/loss", "actor_critic/entropy",
+                   "actor_critic/imagined_return", "env/return", "env/steps", "env/collect_s", "time/epoch_s",
+                   "lr/world_model", "lr/reward_end", "lr/actor_critic", "eval/mean_return"):
+        assert column in columns, column
+    scores = json.loads((run / "scores.json").read_text())
+    assert scores["method"] == "JEDI" and scores["game"] == "Breakout" and len(scores["episode_returns"]) == 2
+    assert scores["env_steps"] == replay_steps(run)
+    assert read_run_dirs([run])  # `jedi report --runs` reads it
+    assert done.stdout.count("epoch ") >= 2 and "ETA" in done.stdout  # one progress line per epoch
+
+
+def test_the_checkpoint_loads_with_weights_only_and_rebuilds_the_agent_bit_identically(debug_run):
+    run, _ = debug_run
+    from jedi.agent import Agent
+
+    checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
+    agent = Agent.load_from_checkpoint(run / "checkpoints" / "last.ckpt", weights_only=True)
+    state = agent.state_dict()
+    assert state.keys() == checkpoint["state_dict"].keys()
+    assert all(torch.equal(state[k], v) for k, v in checkpoint["state_dict"].items())
+    assert agent.num_actions == 4 and type(agent.world_model.dynamics).__name__ == "LatentDiffusion"
+
+
+def test_a_killed_run_resumed_from_last_collects_exactly_as_many_steps(debug_run, tmp_path):
+    run, _ = debug_run
+    killed = tmp_path / "killed"
+    done = jedi("fit", "--config", str(DEBUG), "--config", str(ROOT / "tests" / "kill_at.yaml"),
+                "--trainer.default_root_dir", str(killed), check=False)
+    assert done.returncode == -signal.SIGKILL
+    assert not (killed / "scores.json").exists()
+    partial = replay_steps(killed)
+    assert 0 < partial < replay_steps(run)
+    jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(killed), "--ckpt_path", "last")
+    assert replay_steps(killed) == replay_steps(run)
+    assert json.loads((killed / "scores.json").read_text())["env_steps"] == replay_steps(run)
+
+
+def test_evaluate_writes_scores_and_gifs_from_the_runs_config(debug_run, tmp_path):
+    run, _ = debug_run
+    out = tmp_path / "eval.json"
+    jedi("evaluate", "--config", str(run / "config.yaml"), "--ckpt_path", "last", "--episodes", "3", "--num_envs", "2",
+         "--record", "1", "--output", str(out))
+    scores = json.loads(out.read_text())
+    assert len(scores["episode_returns"]) == 3 and scores["env_steps"] == replay_steps(run)
+    from PIL import Image
+
+    gif = Image.open(run / "episodes" / "episode_000.gif")  # (GIF encoders merge repeated frames: no exact count)
+    assert gif.size == (256, 256) and 1 < gif.n_frames <= scores["episode_lengths"][0] + 1
+    assert not (run / "episodes" / "episode_001.gif").exists()
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("--data.game", "Breakot"), "did you mean 'Breakout'"),
+    (("--model.no_such_key", "1"), "no_such_key"),
+    (("--ckpt_path", "{corrupt}"), "not a readable checkpoint"),
+])
+def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path):
+    corrupt = tmp_path / "corrupt.ckpt"
+    corrupt.write_bytes(b"not a checkpoint")
+    args = tuple(a.replace("{corrupt}", str(corrupt)) for a in args)
+    done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), *args, check=False)
+    assert done.returncode == 2
+    assert message in done.stderr
+    assert "Traceback" not in done.stderr
