@@ -28,7 +28,7 @@ model:
   actor_critic:
     lstm_dim: 128
     horizon: 10
-    entropy_weight: 0.001
+    entropy_weight: 0.01
     optim: {lr: 3.0e-4, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
   budget: 6500

@@ -28,7 +28,8 @@ def imagine(world_model: WorldModel, actor_critic: ActorCriticNet, batch: dict[s
     """Roll out the policy `horizon` steps in the frozen world model from each segment's last real frame.
 
     The first L - 1 frames of each segment (burn-in) warm up the actor-critic's and R's LSTMs; D conditions on
-    the last `num_conditioning` states and actions, the newest action being the policy's.
+    the last `num_conditioning` states and actions, the newest action being the policy's. A segment whose last
+    frame is an episode's final observation (no step was taken from it) is masked out entirely.
     """
     dynamics, reward_end = world_model.dynamics, world_model.reward_end
     with torch.no_grad():
@@ -69,4 +70,5 @@ def imagine(world_model: WorldModel, actor_critic: ActorCriticNet, batch: dict[s
     traj = {k: torch.stack(v, dim=1) for k, v in out.items()}
     alive = torch.cumprod(1 - traj["terminated"], dim=1)  # (B, H) 0 from the first termination on
     mask = torch.cat([torch.ones_like(alive[:, :1]), alive[:, :-1]], dim=1).bool()  # (B, H) that step itself counts
+    mask &= batch["mask_step"][:, -1:]  # a segment ending on an episode's final frame starts no rollout
     return Imagined(mask=mask, **traj)

@@ -59,3 +59,11 @@ def test_segments_shorter_than_the_conditioning_are_refused():
     wm, ac = models()
     with pytest.raises(ValueError, match="at least 4 frames"):
         imagine(wm, ac.net, random_batch("actor_critic", 2, 3), horizon=2)
+
+
+def test_a_segment_ending_on_a_final_frame_starts_no_rollout():
+    wm, ac = models()
+    batch = random_batch("actor_critic", 4, 4)
+    batch["mask_step"][1, -1] = False  # segment 1 ends on its episode's final observation
+    traj = imagine(wm, ac.net, batch, horizon=3)
+    assert not traj.mask[1].any() and traj.mask[[0, 2, 3], 0].all()

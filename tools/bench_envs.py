@@ -1,15 +1,17 @@
 """Benchmark of the environment paths: one env stepping (collection) vs batched evaluation with N envs.
 
     python tools/bench_envs.py [--json] [--game Breakout] [--steps 3000] [--episodes 48] [--envs 1 4 8 16] [--repeat 1]
+                               [--policies random cnn agent]
 
 Rates are env steps per second (agent steps, frame skip 4); each ratio is to the single-env collection rate with the
 same policy. `evaluate/*` rows run `jedi.envs.run_episodes` (exactly `--episodes` complete test episodes, each reset
 with its own seed, which reloads the ROM) and count the steps of those episodes, start-up included. `rollout/sync`
 rows step a SyncVectorEnv with gymnasium's own unseeded autoreset for `--steps` steps: batching without the
 per-episode reload. `native` rows step ale-py's AtariVectorEnv, which does NOT reproduce the protocol
-(docs/environments.md): a speed reference only. Two policies: uniformly random, and a small CNN (3×3 convs
-[32, 32, 64, 64] with ReLU and 2× max-pools, a linear head, actions sampled from its softmax; one batched forward
-per step, torch on 2 threads). Unit costs (resets, one env step, the CNN per observation) explain the rates.
+(docs/environments.md): a speed reference only. Policies (`--policies`): uniformly random; a small CNN (3×3 convs
+[32, 32, 64, 64] with ReLU and 2× max-pools, a linear head, actions sampled from its softmax); and `agent`, the
+paper-sized JEDI agent's own policy (E, LSTMCell 512, sampled actions; untrained) — one batched forward per
+step, torch on 2 threads. Unit costs (resets, one env step, the CNN per observation) explain the rates.
 """
 
 from __future__ import annotations
@@ -57,9 +59,19 @@ class ConvPolicy(nn.Module):
             return torch.multinomial(probs, 1, generator=self.generator)[:, 0].numpy()  # (n,)
 
 
+POLICIES = ("random", "cnn", "agent")
+
+
 def make_policy(kind: str, num_actions: int) -> Policy:
-    """A fresh seeded policy: `random` or `cnn`."""
-    return RandomPolicy(num_actions, seed=0) if kind == "random" else ConvPolicy(num_actions)
+    """A fresh seeded policy: `random`, `cnn`, or `agent` (the paper-sized JEDI agent, untrained: E + LSTM 512)."""
+    if kind == "random":
+        return RandomPolicy(num_actions, seed=0)
+    if kind == "cnn":
+        return ConvPolicy(num_actions)
+    from jedi.agent import Agent
+
+    torch.manual_seed(0)
+    return Agent(num_actions).evaluation_policy(seed=0)
 
 
 def collection_rate(game: str, policy: Policy, steps: int) -> float:
@@ -152,11 +164,12 @@ def median_ms(fn: Callable[[], object], repeat: int) -> float:
     return 1000 * float(np.median(times))
 
 
-def measure_once(game: str, steps: int, episodes: int, envs: list[int], native: bool) -> dict[tuple[str, str, int], float]:
+def measure_once(game: str, steps: int, episodes: int, envs: list[int], native: bool,
+                 policies: list[str]) -> dict[tuple[str, str, int], float]:
     """One pass over every configuration: steps/s by (path, policy, envs)."""
     num_actions = int(make_env(game).action_space.n)
     rates = {}
-    for kind in ["random", "cnn"]:
+    for kind in policies:
         rates["collect", kind, 1] = collection_rate(game, make_policy(kind, num_actions), steps)
         for vectorization in ["sync", "async"]:
             for n in envs:
@@ -170,10 +183,11 @@ def measure_once(game: str, steps: int, episodes: int, envs: list[int], native: 
     return rates
 
 
-def run(game: str, steps: int, episodes: int, envs: list[int], native: bool, repeat: int) -> dict[str, Any]:
+def run(game: str, steps: int, episodes: int, envs: list[int], native: bool, repeat: int,
+        policies: list[str]) -> dict[str, Any]:
     """Every measurement, the best of `repeat` interleaved passes (the machine is shared and noisy), as a dict."""
     num_actions = int(make_env(game).action_space.n)
-    passes = [(unit_costs(game, num_actions), measure_once(game, steps, episodes, envs, native)) for _ in range(repeat)]
+    passes = [(unit_costs(game, num_actions), measure_once(game, steps, episodes, envs, native, policies)) for _ in range(repeat)]
     costs = {k: min(c[k] for c, _ in passes) for k in passes[0][0]}
     rows = []
     for key in passes[0][1]:
@@ -195,9 +209,11 @@ def main() -> None:
     parser.add_argument("--envs", type=int, nargs="+", default=[1, 4, 8, 16])
     parser.add_argument("--no-native", action="store_true", help="skip the AtariVectorEnv reference rows")
     parser.add_argument("--repeat", type=int, default=1, help="passes; each number is the best of them")
+    parser.add_argument("--policies", nargs="+", default=list(POLICIES), choices=POLICIES)
     args = parser.parse_args()
     torch.set_num_threads(2)
-    result = run(resolve_game(args.game), args.steps, args.episodes, args.envs, not args.no_native, args.repeat)
+    result = run(resolve_game(args.game), args.steps, args.episodes, args.envs, not args.no_native, args.repeat,
+                 args.policies)
     if args.json:
         print(json.dumps(result, indent=2))
         return
