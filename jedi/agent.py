@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import random
+import warnings
 from collections import defaultdict
 from dataclasses import asdict, is_dataclass
 from typing import Any
@@ -18,6 +19,8 @@ from jedi.models.dynamics import Dynamics, LatentDiffusion
 from jedi.world_model import RewardEndConfig, WorldModel, WorldModelOptim
 
 PHASES = ("world_model", "reward_end", "actor_critic")
+# `plain()` below stores the dynamics plugin as its class path, so Lightning's advice to ignore it does not apply.
+warnings.filterwarnings("ignore", message="Attribute 'dynamics' is an instance of `nn.Module`")
 
 
 def plain(value: Any) -> Any:
