@@ -1,0 +1,25 @@
+"""JEDI learns Catch (slow: about 11 minutes on 2 CPU cores): a shortened configs/catch.yaml run, as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+@pytest.mark.slow
+def test_jedi_learns_catch_in_50_epochs(tmp_path):
+    run = tmp_path / "catch"
+    done = subprocess.run(
+        [sys.executable, "-m", "jedi", "fit", "--config", str(ROOT / "configs" / "catch.yaml"), "--seed_everything", "1",
+         "--trainer.max_epochs", "50", "--collector.budget", "5400", "--trainer.default_root_dir", str(run)],
+        cwd=ROOT, capture_output=True, text=True, timeout=3000)
+    assert done.returncode == 0, done.stderr[-3000:]
+    scores = json.loads((run / "scores.json").read_text())
+    assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == 5400
+    # random play scores about -0.6; the full 80-epoch config reaches >= 0.8 (docs/catch.md), 50 epochs about 0.7
+    assert scores["mean_return"] >= 0.3
