@@ -16,7 +16,7 @@ from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 from jedi.agent import Agent
 from jedi.callbacks import EnvCollector, FinalEvaluation, ProgressLine
 from jedi.callbacks.checkpoint import EpochCheckpoint
-from jedi.checkpoint_io import AtomicCheckpointIO, CheckpointError
+from jedi.checkpoint_io import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.replay import ReplayError
 from jedi.envs.games import num_actions
@@ -91,6 +91,14 @@ class JediCLI(LightningCLI):
             if not cfg[key].dirpath:
                 cfg[key].dirpath = str(Path(trainer.default_root_dir) / "checkpoints")
         trainer.reload_dataloaders_every_n_epochs = 1  # each epoch samples from the data collected at its start
+
+    def _parse_ckpt_path(self) -> None:
+        """Read a given checkpoint file with `load_checkpoint_file` first: a corrupt one is a one-line CheckpointError."""
+        subcommand = self.config.get("subcommand")
+        path = self.config[subcommand].get("ckpt_path") if subcommand else None
+        if path and Path(path).is_file():
+            load_checkpoint_file(path)
+        super()._parse_ckpt_path()
 
     def _instantiate_trainer(self, config: dict[str, Any], callbacks: list[Any]) -> JediTrainer:
         """Default loggers (TensorBoard and CSV in the run directory) and atomic checkpoint files."""

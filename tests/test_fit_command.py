@@ -100,11 +100,12 @@ def test_evaluate_writes_scores_and_gifs_from_the_runs_config(debug_run, tmp_pat
     (("--data.game", "Breakot"), "did you mean 'Breakout'"),
     (("--model.no_such_key", "1"), "no_such_key"),
     (("--ckpt_path", "{corrupt}"), "not a readable checkpoint"),
+    (("--ckpt_path", "{missing}"), "no such checkpoint file"),
 ])
 def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path):
     corrupt = tmp_path / "corrupt.ckpt"
     corrupt.write_bytes(b"not a checkpoint")
-    args = tuple(a.replace("{corrupt}", str(corrupt)) for a in args)
+    args = tuple(a.replace("{corrupt}", str(corrupt)).replace("{missing}", str(tmp_path / "missing.ckpt")) for a in args)
     done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), *args, check=False)
     assert done.returncode == 2
     assert message in done.stderr
