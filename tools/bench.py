@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import statistics
 import subprocess
@@ -68,12 +67,12 @@ def measure(variant: str, repeats: int) -> dict[str, Any]:
     import torch
     import yaml
 
+    from jedi.fit_command import set_cpu_threads
     from jedi.imagination import imagine
 
     cuda = torch.cuda.is_available()
     device = torch.device("cuda" if cuda else "cpu")
-    if not cuda:
-        torch.set_num_threads(max(1, len(os.sched_getaffinity(0))))
+    set_cpu_threads()
     config = VARIANTS[variant]
     phases = yaml.safe_load(config.read_text())["data"]["phases"]
     agent = build_agent(config).to(device)
