@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import random
 import warnings
 from collections import defaultdict
@@ -35,6 +34,7 @@ def plain(value: Any) -> Any:
 class Agent(L.LightningModule):
     """A `WorldModel` (dynamics plugin + R) and an `ActorCritic`, trained by phase with manual optimization.
 
+    `method` names the run in scores.json (default: the dynamics plugin's, e.g. "JEDI"); ablation configs set it.
     Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
     warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
     """
@@ -46,6 +46,7 @@ class Agent(L.LightningModule):
         reward_end: RewardEndConfig | None = None,
         world_model_optim: WorldModelOptim | None = None,
         actor_critic: ActorCriticConfig | None = None,
+        method: str | None = None,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -54,9 +55,9 @@ class Agent(L.LightningModule):
         self.automatic_optimization = False
         dynamics = dynamics if dynamics is not None else LatentDiffusion(num_actions)
         self.world_model = WorldModel(dynamics, num_actions, reward_end, world_model_optim)
-        in_features = math.prod(dynamics.state_shape)
-        self.actor_critic = ActorCritic(num_actions, in_features, actor_critic)
+        self.actor_critic = ActorCritic(num_actions, dynamics.state_shape, actor_critic)
         self.num_actions = num_actions
+        self.method = method or dynamics.method
         self.max_grad_norm = {"world_model": self.world_model.optim.dynamics.max_grad_norm,
                               "reward_end": self.world_model.optim.reward_end.max_grad_norm,
                               "actor_critic": self.actor_critic.config.optim.max_grad_norm}

@@ -111,14 +111,19 @@ class JediCLI(LightningCLI):
         return super()._instantiate_trainer(config, callbacks)
 
 
+def make_cli(argv: list[str], run: bool = True) -> JediCLI:
+    """The CLI over `argv` (`run=False`: no subcommand, only the config parsed and the classes built)."""
+    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")  # `jedi` passes its own argv
+    return JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
+                   save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
+                   parser_kwargs={"parser_mode": "omegaconf"}, args=argv, auto_configure_optimizers=False, run=run)
+
+
 def main(argv: list[str]) -> int:
     """Run `jedi fit|evaluate ARGS`; bad checkpoints, games and replays end with a one-line error, status 2."""
     set_cpu_threads()
-    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")  # `jedi` passes its own argv
     try:
-        JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
-                save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
-                parser_kwargs={"parser_mode": "omegaconf"}, args=argv, auto_configure_optimizers=False)
+        make_cli(argv)
     except (CheckpointError, ReplayError, UnknownGameError) as e:
         print(f"jedi: error: {e}", file=sys.stderr)
         return 2

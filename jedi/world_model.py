@@ -22,6 +22,8 @@ class RewardEndConfig:
     cond_dim: int = 128
     lstm_dim: int = 512
     pair: bool = False  # True: DIAMOND's (z_t, z_{t+1}) input instead of the paper's z_t
+    downsample: bool = False  # True: halve the resolution between levels (DIAMOND's pixel R)
+    attention: bool = False  # True: two self-attention blocks at the end (DIAMOND's pixel R)
 
 
 def dynamics_optim_default() -> OptimConfig:
@@ -51,7 +53,7 @@ class WorldModel(L.LightningModule):
         self.dynamics = dynamics
         cfg = reward_end or RewardEndConfig()
         self.reward_end = RewardEndModel(num_actions, dynamics.state_shape, cfg.channels, tuple(cfg.depths), cfg.cond_dim,
-                                         cfg.lstm_dim, cfg.pair)
+                                         cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
         self.optim = optim or WorldModelOptim()
 
     def encode(self, obs: torch.Tensor) -> torch.Tensor:

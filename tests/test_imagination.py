@@ -23,7 +23,7 @@ class FixedLogits(nn.Module):
 def models(horizon: int = 5) -> tuple[WorldModel, ActorCritic]:
     torch.manual_seed(0)
     wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
-    ac = ActorCritic(3, 4 * 8 * 8, ActorCriticConfig(lstm_dim=16, horizon=horizon))
+    ac = ActorCritic(3, (4, 8, 8), ActorCriticConfig(lstm_dim=16, horizon=horizon))
     return wm, ac
 
 

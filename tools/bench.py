@@ -1,9 +1,12 @@
 """Training-step benchmark of each model variant at batch 32: D(+E) update, R update, imagination, actor-critic update.
 
-    python tools/bench.py                 # readable table, beside DIAMOND's figures (DESIGN.md §5)
+    python tools/bench.py --variants jedi,pixel_diffusion   # side by side, the ratios, DIAMOND's figures (§5)
     python tools/bench.py --json          # {"<variant>": {"wm_update_s", "reward_update_s", "imagine_s",
-                                          #   "actor_critic_update_s", "peak_mem_mb", "params": {...}}}
+                                          #   "actor_critic_update_s", "peak_mem_mb", "params": {...}}, "ratios": {...}}
     python tools/bench.py --variants jedi --repeats 5
+
+A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablations/ (merged over configs/jedi.yaml).
+The imagined rollout is H = 15 steps of policy, 3 Euler steps of D and R, from a batch of 32 4-frame segments.
 
 Each variant runs in its own process so its peak memory is its own (peak RSS on CPU, peak CUDA allocation on a
 GPU). Models are built from the variant's YAML `model` section with 18 actions, the count DIAMOND's parameter
@@ -24,27 +27,33 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIANTS = {"jedi": ROOT / "configs" / "jedi.yaml"}  # the ablation configs join here
+BASE = ROOT / "configs" / "jedi.yaml"
+VARIANTS = {"jedi": [BASE]} | {p.stem: [BASE, p] for p in sorted((ROOT / "configs" / "ablations").glob("*.yaml"))}
 NUM_ACTIONS = 18
 BATCH = 32
 # DIAMOND's own code on one 2-core CPU here, torch 2.13, batch 32 (DESIGN.md §5); no actor-critic update figure.
 DIAMOND_CPU = {"wm_update_s": 14.8, "reward_update_s": 16.5, "imagine_s": 75.0, "peak_mem_mb": 8.5 * 1024,
-               "params": {"dynamics": 4.41e6, "reward_end": 5.90e6, "actor_critic": 3.24e6}}
+               "params": {"denoiser": 4.41e6, "reward_end": 5.90e6, "actor_critic": 3.24e6}}
+# The issue's targets on this CPU, JEDI against pixel_diffusion in one run: ratio name -> (bound, "min" or "max").
+TARGETS = {"imagine_speedup": (10.0, "min"), "wm_update_speedup": (4.0, "min"), "peak_mem_fraction": (0.40, "max")}
 
 
-def build_agent(config: Path) -> Any:
-    """The Agent of a config file's `model` section (jsonargparse, as `jedi fit` builds it), with 18 actions."""
+def build_agent(configs: list[Path]) -> Any:
+    """The Agent of the config files' merged `model` sections (jsonargparse, as `jedi fit` builds it), 18 actions."""
     import yaml
     from jsonargparse import ArgumentParser
 
     from jedi.agent import Agent
 
-    model = yaml.safe_load(config.read_text())["model"]
-    model["num_actions"] = NUM_ACTIONS
-    model["dynamics"].setdefault("init_args", {})["num_actions"] = NUM_ACTIONS
-    parser = ArgumentParser(exit_on_error=False)
+    parser = ArgumentParser(exit_on_error=False, parser_mode="omegaconf")
     parser.add_class_arguments(Agent, "model")
-    return parser.instantiate_classes(parser.parse_object({"model": model})).model
+    cfg = None
+    for config in configs:
+        model = yaml.safe_load(config.read_text()).get("model", {})
+        cfg = parser.parse_object({"model": model}, cfg_base=cfg)
+    cfg.model.num_actions = NUM_ACTIONS
+    cfg.model.dynamics.init_args.num_actions = NUM_ACTIONS
+    return parser.instantiate_classes(cfg).model
 
 
 def random_batch(phase: str, length: int, frame: tuple[int, int, int], device: Any) -> dict[str, Any]:
@@ -73,9 +82,9 @@ def measure(variant: str, repeats: int) -> dict[str, Any]:
     cuda = torch.cuda.is_available()
     device = torch.device("cuda" if cuda else "cpu")
     set_cpu_threads()
-    config = VARIANTS[variant]
-    phases = yaml.safe_load(config.read_text())["data"]["phases"]
-    agent = build_agent(config).to(device)
+    configs = VARIANTS[variant]
+    phases = yaml.safe_load(BASE.read_text())["data"]["phases"]
+    agent = build_agent(configs).to(device)
     wm, ac = agent.world_model, agent.actor_critic
     optims = wm.make_optimizers() | {"actor_critic": ac.make_optimizer()}
     frame = (64, 64, 3)  # Atari frames
@@ -117,12 +126,34 @@ def measure(variant: str, repeats: int) -> dict[str, Any]:
         out[name] = statistics.median(times)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["peak_mem_mb"] = torch.cuda.max_memory_allocated() / 2**20 if cuda else rss_mb
-    out["params"] = {"encoder": sum(p.numel() for p in wm.dynamics.encoder_parameters()),
-                     "dynamics": sum(p.numel() for p in wm.dynamics.model_parameters()),
-                     "reward_end": sum(p.numel() for p in wm.reward_end.parameters()),
-                     "actor_critic": sum(p.numel() for p in ac.net.parameters())}
+    out["params"] = params(agent)
     out["device"] = torch.cuda.get_device_name() if cuda else f"cpu ({torch.get_num_threads()} threads)"
     return out
+
+
+def params(agent: Any) -> dict[str, int]:
+    """Parameter counts: `encoder` (JEDI's E), `denoiser`, `reward_end`, `actor_critic`, and `decoder` where present."""
+    dynamics = agent.world_model.dynamics
+    count = {"encoder": sum(p.numel() for p in dynamics.encoder_parameters()),
+             "denoiser": sum(p.numel() for p in dynamics.denoiser.parameters()),
+             "reward_end": sum(p.numel() for p in agent.world_model.reward_end.parameters()),
+             "actor_critic": sum(p.numel() for p in agent.actor_critic.net.parameters())}
+    if hasattr(dynamics, "decoder"):
+        count["decoder"] = sum(p.numel() for p in dynamics.decoder.parameters())
+    return count
+
+
+def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
+    """JEDI against pixel_diffusion (same run): speed-ups of the rollout and updates, and the peak-memory fraction."""
+    if not {"jedi", "pixel_diffusion"} <= results.keys():
+        return {}
+    jedi, pixel = results["jedi"], results["pixel_diffusion"]
+    return {"imagine_speedup": pixel["imagine_s"] / jedi["imagine_s"],
+            "wm_update_speedup": pixel["wm_update_s"] / jedi["wm_update_s"],
+            "reward_update_speedup": pixel["reward_update_s"] / jedi["reward_update_s"],
+            "actor_critic_update_speedup": pixel["actor_critic_update_s"] / jedi["actor_critic_update_s"],
+            "peak_mem_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"],
+            **{f"pixel_vs_diamond_{k}": DIAMOND_CPU[k] / pixel[k] for k in ("wm_update_s", "reward_update_s", "imagine_s")}}
 
 
 def table(results: dict[str, dict[str, Any]]) -> str:
@@ -138,19 +169,34 @@ def table(results: dict[str, dict[str, Any]]) -> str:
             value = columns[n].get(key)
             cells.append(f"{value:>20.3f}" if isinstance(value, float) else f"{'-':>20}")
         lines.append(f"{label:<26}" + "".join(cells))
-    for component in ("encoder", "dynamics", "reward_end", "actor_critic"):
+    components = ["encoder", "denoiser", "reward_end", "actor_critic"]
+    components += ["decoder"] if any("decoder" in r["params"] for r in results.values()) else []
+    for component in components:
         cells = [f"{columns[n]['params'].get(component, 0) / 1e6:>19.2f}M" for n in names]
         lines.append(f"{'params ' + component:<26}" + "".join(cells))
-    for n in results:
-        ratio = DIAMOND_CPU["imagine_s"] / results[n]["imagine_s"]
-        lines.append(f"{n}: imagination {ratio:.0f}x faster than DIAMOND's on CPU ({results[n]['device']})")
+    lines.append(f"device: {next(iter(results.values()))['device']}")
+    for name, value in ratios(results).items():
+        bound = TARGETS.get(name)
+        verdict = "" if bound is None else (f"  (target {'>=' if bound[1] == 'min' else '<='} {bound[0]:g}: "
+                                             f"{'met' if (value >= bound[0]) == (bound[1] == 'min') else 'NOT met'})")
+        lines.append(f"{name:<38}{value:>8.2f}{verdict}")
     return "\n".join(lines)
+
+
+def variant_list(text: str) -> list[str]:
+    """`jedi,pixel_diffusion` -> the variant names, each checked."""
+    names = [v.strip() for v in text.split(",") if v.strip()]
+    unknown = [v for v in names if v not in VARIANTS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown variant(s) {', '.join(unknown) or text!r}; choose from {', '.join(VARIANTS)}")
+    return names
 
 
 def main() -> int:
     """Run every requested variant in its own process and print JSON or a table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument("--variants", type=variant_list, default=["jedi", "pixel_diffusion"],
+                   help=f"comma-separated, of: {', '.join(VARIANTS)} (default: jedi,pixel_diffusion)")
     p.add_argument("--repeats", type=int, default=3, help="timed steps per measurement (after one warm-up)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one variant in this process
@@ -166,7 +212,7 @@ def main() -> int:
             print(f"bench: variant {variant} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
             return 1
         results[variant] = json.loads(done.stdout.strip().splitlines()[-1])
-    print(json.dumps(results, indent=2) if a.json else table(results))
+    print(json.dumps(results | {"ratios": ratios(results)}, indent=2) if a.json else table(results))
     return 0
 
 

@@ -39,7 +39,7 @@ def run_evaluation(agent: Any, *, game: str, env_kwargs: dict[str, Any], run_see
     """Evaluate `agent` on `game`, write scores.json (and `record` GIFs under `<run>/episodes`), print the mean."""
     results = evaluate_policy(agent.evaluation_policy(seed), game, episodes=episodes, num_envs=num_envs, seed=seed,
                               record=record, env_kwargs=env_kwargs)
-    data = scores_record(agent.world_model.dynamics.method, game, run_seed, env_steps, results)
+    data = scores_record(agent.method, game, run_seed, env_steps, results)
     path = output or run_dir / SCORES_FILE
     write_json_atomic(path, data)
     gifs = write_gifs(run_dir / "episodes", results) if record else []

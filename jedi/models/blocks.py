@@ -9,6 +9,7 @@ from torch import nn
 
 GN_GROUP_SIZE = 32  # channels per group
 GN_EPS = 1e-5
+ATTN_HEAD_DIM = 8
 
 
 def group_norm(channels: int) -> nn.GroupNorm:
@@ -48,10 +49,65 @@ class AdaGroupNorm(nn.Module):
         return self.norm(x) * (1 + scale) + shift
 
 
-class ResBlock(nn.Module):
-    """AdaGN -> SiLU -> conv3x3 -> AdaGN -> SiLU -> conv3x3 (zero-initialised), plus the (projected) input."""
+class SelfAttention2d(nn.Module):
+    """Multi-head self-attention over the H x W positions (head dim 8), zero-initialised output projection.
 
-    def __init__(self, in_channels: int, out_channels: int, cond_dim: int) -> None:
+    As in DIAMOND's code, the residual is added to the normalised input, not to the input itself.
+    """
+
+    def __init__(self, channels: int, head_dim: int = ATTN_HEAD_DIM) -> None:
+        super().__init__()
+        self.heads = max(1, channels // head_dim)
+        if channels % self.heads:
+            raise ValueError(f"channels {channels} must be divisible by the number of heads {self.heads}")
+        self.norm = group_norm(channels)
+        self.qkv = nn.Conv2d(channels, 3 * channels, 1)
+        self.out = nn.Conv2d(channels, channels, 1)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) -> (B, C, H, W)."""
+        b, c, h, w = x.shape
+        x = self.norm(x)
+        qkv = self.qkv(x).view(b, 3 * self.heads, c // self.heads, h * w).transpose(2, 3)  # (B, 3 heads, HW, C/heads)
+        q, k, v = qkv.chunk(3, dim=1)  # (B, heads, HW, C/heads) each
+        y = nn.functional.scaled_dot_product_attention(q, k, v)  # (B, heads, HW, C/heads)
+        return x + self.out(y.transpose(2, 3).reshape(b, c, h, w))
+
+
+class Downsample(nn.Module):
+    """A stride-2 3x3 convolution (orthogonal init): (B, C, H, W) -> (B, C, H/2, W/2)."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(channels, channels, kernel_size=3, stride=2, padding=1)
+        nn.init.orthogonal_(self.conv.weight)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) -> (B, C, H/2, W/2)."""
+        return self.conv(x)
+
+
+class Upsample(nn.Module):
+    """Nearest 2x upsampling then a 3x3 convolution: (B, C, H, W) -> (B, C, 2H, 2W)."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.conv = conv3x3(channels, channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, C, H, W) -> (B, C, 2H, 2W)."""
+        return self.conv(nn.functional.interpolate(x, scale_factor=2.0, mode="nearest"))
+
+
+class ResBlock(nn.Module):
+    """AdaGN -> SiLU -> conv3x3 -> AdaGN -> SiLU -> conv3x3 (zero-initialised), plus the (projected) input.
+
+    `attention=True` follows the block with self-attention (DIAMOND's UNet middle and R's last blocks).
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, cond_dim: int, attention: bool = False) -> None:
         super().__init__()
         self.norm1 = AdaGroupNorm(in_channels, cond_dim)
         self.conv1 = conv3x3(in_channels, out_channels)
@@ -60,12 +116,13 @@ class ResBlock(nn.Module):
         nn.init.zeros_(self.conv2.weight)
         nn.init.zeros_(self.conv2.bias)
         self.skip = nn.Identity() if in_channels == out_channels else nn.Conv2d(in_channels, out_channels, 1)
+        self.attention = SelfAttention2d(out_channels) if attention else nn.Identity()
 
     def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
         """x: (B, C_in, H, W), cond: (B, cond_dim) -> (B, C_out, H, W)."""
         h = self.conv1(nn.functional.silu(self.norm1(x, cond)))  # (B, C_out, H, W)
         h = self.conv2(nn.functional.silu(self.norm2(h, cond)))  # (B, C_out, H, W)
-        return self.skip(x) + h
+        return self.attention(self.skip(x) + h)
 
 
 class FourierFeatures(nn.Module):

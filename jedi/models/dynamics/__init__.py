@@ -1,6 +1,10 @@
-"""Dynamics plugins: JEDI's latent diffusion (and the ablations), behind one small base class."""
+"""Dynamics plugins behind one small base class: JEDI's latent diffusion, DIAMOND's pixel diffusion, the ablations."""
 
 from jedi.models.dynamics.base import Dynamics
+from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
+from jedi.models.dynamics.latent_decoder import LatentDiffusionDecoder
 from jedi.models.dynamics.latent_diffusion import LatentDiffusion
+from jedi.models.dynamics.latent_mse import LatentMSE
+from jedi.models.dynamics.pixel_diffusion import PixelDiffusion
 
-__all__ = ["Dynamics", "LatentDiffusion"]
+__all__ = ["Dynamics", "DiffusionDynamics", "LatentDiffusion", "LatentDiffusionDecoder", "LatentMSE", "PixelDiffusion"]

@@ -1,0 +1,101 @@
+"""What JEDI's latent diffusion and DIAMOND's pixel diffusion share: EDM training terms, the switch, sampling."""
+
+from __future__ import annotations
+
+import random
+from abc import abstractmethod
+from typing import Any
+
+import torch
+
+from jedi.models.diffusion import EDMPrecond, Sampler, TrainingNoise
+from jedi.models.dynamics.base import Dynamics
+
+
+def masked_mse(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean squared error over the samples (B, ...) where mask (B,) is true."""
+    per_sample = (prediction - target).pow(2).flatten(1).mean(1)  # (B,)
+    return (per_sample * mask).sum() / mask.sum().clamp(min=1)
+
+
+class DiffusionDynamics(Dynamics):
+    """An EDM denoiser D over states, trained on segments of n + k states with k loss terms.
+
+    Term i denoises state n + i (stop-gradient target) from the n states before it. After each term but the
+    last, with probability `random_switch` the newest conditioning state of the next term is D's one-step
+    prediction (`conditioning_prediction`) instead of the real state: 0.5 for JEDI, 1 (always) for DIAMOND.
+    Subclasses give the states (`encode`), the network F (`self.denoiser`, called with c_in x_sigma, c_noise, the
+    conditioning states / sigma_data and the actions) and the output range (`clamp_output`).
+    """
+
+    def __init__(self, num_conditioning: int, sigma_data: float, p_mean: float, p_std: float, sigma_min_train: float,
+                 sigma_max_train: float, offset_noise: float, sampling_steps: int, sampling_order: int, sigma_min: float,
+                 sigma_max: float, rho: float, s_churn: float, random_switch: float) -> None:
+        super().__init__()
+        if not 0.0 <= random_switch <= 1.0:
+            raise ValueError(f"random_switch is a probability, got {random_switch}")
+        self.num_conditioning = num_conditioning
+        self.precond = EDMPrecond(sigma_data)
+        self.noise = TrainingNoise(p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise)
+        self.sampler = Sampler(sampling_steps, sigma_min, sigma_max, rho, sampling_order, s_churn)
+        self.random_switch = random_switch
+
+    def network(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """F's output for noisy states x_sigma (B, *S) at noise levels sigma (B,), conditioned on (B, n, *S) and (B, n)."""
+        s = sigma.view(-1, 1, 1, 1)
+        x_cond = x_cond / self.precond.sigma_data  # (B, n, *S)
+        return self.denoiser(self.precond.c_in(s) * x_sigma, self.precond.c_noise(sigma), x_cond, actions)
+
+    @abstractmethod
+    def clamp_output(self, x: torch.Tensor) -> torch.Tensor:
+        """D's output mapped into the states' range."""
+
+    def conditioning_prediction(self, x_hat: torch.Tensor) -> torch.Tensor:
+        """What a switched term conditions on: D's prediction itself (with gradient) by default."""
+        return x_hat
+
+    def denoise(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """D(x_sigma; sigma) = c_skip x_sigma + c_out F(c_in x_sigma, ...), clamped; sigma (B,)."""
+        f_x = self.network(x_sigma, sigma, x_cond, actions)  # (B, *S)
+        return self.clamp_output(self.precond.denoised(x_sigma, sigma.view(-1, 1, 1, 1), f_x))
+
+    def term(self, x_cond: torch.Tensor, actions: torch.Tensor, x_target: torch.Tensor, mask: torch.Tensor
+             ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One loss term and D's one-step prediction: MSE of F against (x0 - c_skip x_sigma) / c_out, target detached."""
+        x0 = x_target.detach()  # (B, *S) stop-gradient target
+        sigma = self.noise.sample_sigma(x0.shape[0], x0.device)  # (B,)
+        s = sigma.view(-1, 1, 1, 1)
+        x_sigma = self.noise.add_noise(x0, sigma)  # (B, *S), no gradient: built from x0
+        f_x = self.network(x_sigma, sigma, x_cond, actions)  # (B, *S)
+        loss = masked_mse(f_x, self.precond.target(x0, x_sigma, s), mask.float())
+        return loss, self.clamp_output(self.precond.denoised(x_sigma, s, f_x))
+
+    def sequence_loss(self, states: torch.Tensor, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """The k-term loss on states (B, n + k, *S) of a world-model batch."""
+        n = self.num_conditioning
+        actions, mask = batch["action"], batch["mask_obs"]  # (B, L) each
+        terms = states.shape[1] - n
+        if terms < 1:
+            raise ValueError(f"world-model segments need more than {n} frames, got {states.shape[1]}")
+        cond = list(states[:, :n].unbind(1))  # n x (B, *S)
+        losses, switched = [], 0
+        for i in range(terms):
+            loss_i, x_hat = self.term(torch.stack(cond[-n:], 1), actions[:, i:i + n], states[:, n + i], mask[:, n + i])
+            losses.append(loss_i)
+            use_prediction = i + 1 < terms and random.random() < self.random_switch
+            switched += use_prediction
+            cond.append(self.conditioning_prediction(x_hat) if use_prediction else states[:, n + i])
+        loss = torch.stack(losses).mean()
+        logs = {"loss": loss.item(), "switched": float(switched)}
+        logs |= {f"loss_term{i + 1}": term.item() for i, term in enumerate(losses)}
+        return loss, logs
+
+    def loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
+        """The diffusion loss on a world-model batch of segments of n + k frames."""
+        return self.sequence_loss(self.encode(batch["obs"]), batch)
+
+    @torch.no_grad()
+    def imagine_step(self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Sample the next state (B, *S) from states (B, n, *S) and actions (B, n) with the EDM sampler."""
+        x = self.sampler.initial_noise((states.shape[0], *self.state_shape), states.device, generator)  # (B, *S)
+        return self.sampler.sample(lambda x_sigma, sigma: self.denoise(x_sigma, sigma, states, actions), x, generator)

@@ -1,0 +1,65 @@
+"""DIAMOND's dynamics, the paper's baseline: EDM diffusion directly on 3x64x64 frames (DESIGN.md §5)."""
+
+from __future__ import annotations
+
+import torch
+
+from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
+from jedi.models.encoder import to_pixels
+from jedi.models.pixel_denoiser import PixelDenoiser
+
+
+def quantize(frames: torch.Tensor) -> torch.Tensor:
+    """Pixels in [-1, 1] rounded down to the 256 levels of a uint8 frame, as DIAMOND feeds its predictions back."""
+    return frames.clamp(-1, 1).add(1).div(2).mul(255).floor().div(255).mul(2).sub(1)
+
+
+class PixelDiffusion(DiffusionDynamics):
+    """The state is the frame itself (pixels in [-1, 1], no encoder); D is DIAMOND's UNet denoiser (4.41M parameters).
+
+    DIAMOND's training: the second term always (`random_switch` 1) conditions on the first term's prediction,
+    detached, clamped to [-1, 1] and quantized to 8 bits; sampling quantizes every denoised estimate the same way.
+    """
+
+    method = "PixelDiffusion"
+
+    def __init__(
+        self,
+        num_actions: int = 18,
+        num_conditioning: int = 4,
+        channels: tuple[int, ...] = (64, 64, 64, 64),
+        depths: tuple[int, ...] = (2, 2, 2, 2),
+        attention: tuple[bool, ...] = (False, False, False, False),
+        cond_dim: int = 256,
+        sigma_data: float = 0.5,
+        p_mean: float = -0.4,
+        p_std: float = 1.2,
+        sigma_min_train: float = 2e-3,
+        sigma_max_train: float = 20.0,
+        offset_noise: float = 0.3,
+        sampling_steps: int = 3,
+        sampling_order: int = 1,
+        sigma_min: float = 2e-3,
+        sigma_max: float = 5.0,
+        rho: float = 7.0,
+        s_churn: float = 0.0,
+        random_switch: float = 1.0,
+        frame_size: int = 64,
+    ) -> None:
+        super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
+                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch)
+        self.state_shape = (3, frame_size, frame_size)
+        self.denoiser = PixelDenoiser(num_actions, 3, num_conditioning, tuple(channels), tuple(depths), tuple(attention),
+                                      cond_dim)
+
+    def encode(self, obs: torch.Tensor) -> torch.Tensor:
+        """uint8 frames (B, L, 3, H, W) -> pixels in [-1, 1], same shape (no parameters)."""
+        return to_pixels(obs)
+
+    def clamp_output(self, x: torch.Tensor) -> torch.Tensor:
+        """DIAMOND's wrap of every denoised estimate: clamped to [-1, 1] and quantized to 8 bits (no gradient)."""
+        return quantize(x)
+
+    def conditioning_prediction(self, x_hat: torch.Tensor) -> torch.Tensor:
+        """D's prediction as DIAMOND feeds it back: detached."""
+        return x_hat.detach()
