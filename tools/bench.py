@@ -9,9 +9,11 @@ A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablatio
 The imagined rollout is H = 15 steps of policy, 3 Euler steps of D and R, from a batch of 32 4-frame segments.
 
 Each variant runs in its own process so its peak memory is its own (peak RSS on CPU, peak CUDA allocation on a
-GPU). Models are built from the variant's YAML `model` section with 18 actions, the count DIAMOND's parameter
-figures use. Times are the median of `--repeats` steps after one warm-up step; the data is random frames (replay
-sampling is measured by tools/bench_replay.py).
+GPU). On CPU `peak_model_mem_mb` is the peak RSS minus the RSS after the imports (torch, Lightning, jedi) and before
+the models are built: what the models, optimizer states and steps add, like the CUDA figure. `peak_mem_fraction`
+(JEDI / pixel_diffusion) uses it; `peak_rss_fraction` uses the whole process. Models are built from the
+variant's YAML `model` sections with 18 actions, the count DIAMOND's parameter figures use. Times are the median
+of `--repeats` steps after one warm-up step; the data is random frames (replay sampling: tools/bench_replay.py).
 """
 
 from __future__ import annotations
@@ -84,6 +86,7 @@ def measure(variant: str, repeats: int) -> dict[str, Any]:
     set_cpu_threads()
     configs = VARIANTS[variant]
     phases = yaml.safe_load(BASE.read_text())["data"]["phases"]
+    import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
     agent = build_agent(configs).to(device)
     wm, ac = agent.world_model, agent.actor_critic
     optims = wm.make_optimizers() | {"actor_critic": ac.make_optimizer()}
@@ -126,6 +129,8 @@ def measure(variant: str, repeats: int) -> dict[str, Any]:
         out[name] = statistics.median(times)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["peak_mem_mb"] = torch.cuda.max_memory_allocated() / 2**20 if cuda else rss_mb
+    # what the models, optimizer states and steps added to the process: the CPU analogue of CUDA's allocation figure
+    out["peak_model_mem_mb"] = out["peak_mem_mb"] if cuda else rss_mb - import_rss_mb
     out["params"] = params(agent)
     out["device"] = torch.cuda.get_device_name() if cuda else f"cpu ({torch.get_num_threads()} threads)"
     return out
@@ -152,14 +157,16 @@ def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
             "wm_update_speedup": pixel["wm_update_s"] / jedi["wm_update_s"],
             "reward_update_speedup": pixel["reward_update_s"] / jedi["reward_update_s"],
             "actor_critic_update_speedup": pixel["actor_critic_update_s"] / jedi["actor_critic_update_s"],
-            "peak_mem_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"],
+            "peak_mem_fraction": jedi["peak_model_mem_mb"] / pixel["peak_model_mem_mb"],
+            "peak_rss_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"],
             **{f"pixel_vs_diamond_{k}": DIAMOND_CPU[k] / pixel[k] for k in ("wm_update_s", "reward_update_s", "imagine_s")}}
 
 
 def table(results: dict[str, dict[str, Any]]) -> str:
     """The measurements side by side, with DIAMOND's CPU figures and each variant's speed-up over them."""
     rows = [("wm_update_s", "D(+E) update, s"), ("reward_update_s", "R(+E) update, s"), ("imagine_s", "imagined rollout, s"),
-            ("actor_critic_update_s", "actor-critic update, s"), ("peak_mem_mb", "peak memory, MB")]
+            ("actor_critic_update_s", "actor-critic update, s"), ("peak_mem_mb", "peak memory, MB"),
+            ("peak_model_mem_mb", "  of it models + steps, MB")]
     names = [*results, "DIAMOND (§5, CPU)"]
     columns = {**results, "DIAMOND (§5, CPU)": DIAMOND_CPU}
     lines = [f"{'':<26}" + "".join(f"{n:>20}" for n in names)]

@@ -27,7 +27,7 @@ class SmallResBlock(nn.Module):
 
     def __init__(self, in_channels: int, out_channels: int) -> None:
         super().__init__()
-        self.f = nn.Sequential(group_norm(in_channels), nn.SiLU(), conv3x3(in_channels, out_channels))
+        self.f = nn.Sequential(group_norm(in_channels), nn.SiLU(inplace=True), conv3x3(in_channels, out_channels))
         self.skip = nn.Identity() if in_channels == out_channels else nn.Conv2d(in_channels, out_channels, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

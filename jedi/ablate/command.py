@@ -1,0 +1,209 @@
+"""`jedi ablate`: expand the grid, run its unfinished cells with the chosen launcher, show the live table, report."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import signal
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from rich.console import Console
+
+from jedi.ablate.grid import (
+    Cell,
+    GridError,
+    cell_command,
+    check_extra,
+    expand_grid,
+    is_finished,
+    parse_games,
+    parse_seeds,
+    parse_variants,
+    resumes,
+)
+from jedi.ablate.local import run_local
+from jedi.ablate.ray_launcher import RayOptions, RayStartError, import_ray, run_ray
+from jedi.ablate.table import FAILED, PENDING, SKIPPED, GridDisplay, Status, counts, render
+from jedi.scoring.games import UnknownGameError
+
+EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 1, 2, 130
+RAY_FLAGS = ("address", "gpus_per_cell", "cpus_per_cell", "max_retries")
+GRID_ARGS = ("variants", "games", "seeds")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse whose errors are GridErrors (one line, exit status 2, from `main`)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Raise instead of printing the usage and exiting."""
+        raise GridError(message)
+
+
+def build_parser() -> Parser:
+    """The options of `jedi ablate`."""
+    p = Parser(prog="jedi ablate", description="Run a grid of variants x games x seeds, each cell one `jedi fit`; "
+               "finished cells are skipped, unfinished ones resumed from last.ckpt. Arguments after `--` go to every fit.")
+    grid = p.add_argument_group("grid")
+    grid.add_argument("--variants", help="comma-separated: jedi (the base config alone) or <variant> of --configs-dir")
+    grid.add_argument("--games", help="comma-separated game names (Catch too), or the paper's subsets AO, HO, all")
+    grid.add_argument("--seeds", help="1-5, 1,3,7 or 3")
+    grid.add_argument("--base", type=Path, default=Path("configs/jedi.yaml"), help="base config (default: %(default)s)")
+    grid.add_argument("--configs-dir", type=Path, default=Path("configs/ablations"),
+                      help="the variants' configs, <variant>.yaml (default: %(default)s)")
+    grid.add_argument("--out", type=Path, default=Path("runs/ablate"),
+                      help="grid directory: <out>/<variant>/<Game>-seed<S>/ (default: %(default)s)")
+    run = p.add_argument_group("run")
+    run.add_argument("--dry-run", action="store_true", help="print the grid and each cell's command; start nothing")
+    run.add_argument("--report", action="store_true", help="only write the report over existing results (no grid: all of --out)")
+    run.add_argument("--launcher", choices=("local", "ray"), default="local", help="(default: %(default)s)")
+    run.add_argument("--max-parallel", type=int, help="local: cells at once (default: one per visible GPU, or 1)")
+    ray = p.add_argument_group("ray")
+    ray.add_argument("--address", help="join the Ray cluster at this address (default: start a local Ray instance)")
+    ray.add_argument("--gpus-per-cell", type=float, help="GPUs each cell's task asks for (default: 1 if the cluster has GPUs)")
+    ray.add_argument("--cpus-per-cell", type=float, help="CPUs each cell's task asks for (default: 1)")
+    ray.add_argument("--max-retries", type=int, help="retries (from last.ckpt) of a cell whose worker is lost (default: 3)")
+    return p
+
+
+def split_extra(argv: list[str]) -> tuple[list[str], list[str]]:
+    """`jedi ablate` options, and the `jedi fit` arguments after the first `--`."""
+    if "--" not in argv:
+        return argv, []
+    i = argv.index("--")
+    return argv[:i], argv[i + 1:]
+
+
+def check_args(args: argparse.Namespace, extra: list[str]) -> None:
+    """Refuse options that do not go together, missing grid options, bad numbers and a missing base config."""
+    given = [name for name in GRID_ARGS if getattr(args, name) is not None]
+    if args.report and given and len(given) < len(GRID_ARGS):
+        raise GridError("--report: give all of --variants, --games, --seeds (that grid's results) or none (all of --out)")
+    if not args.report and len(given) < len(GRID_ARGS):
+        raise GridError("the following arguments are required: " + ", ".join(f"--{n}" for n in GRID_ARGS if n not in given))
+    if args.launcher == "local":
+        for name in RAY_FLAGS:
+            if getattr(args, name) is not None:
+                raise GridError(f"--{name.replace('_', '-')} is a --launcher ray option")
+    elif args.max_parallel is not None:
+        raise GridError("--max-parallel is a --launcher local option (Ray runs as many cells as the cluster has room for)")
+    for name in ("max_parallel", "max_retries", "gpus_per_cell", "cpus_per_cell"):
+        value = getattr(args, name)
+        if value is not None and (value < 0 or (value == 0 and name == "max_parallel")):
+            raise GridError(f"--{name.replace('_', '-')} {value}: must be {'>= 1' if name == 'max_parallel' else '>= 0'}")
+    if not args.report and not args.base.is_file():
+        raise GridError(f"--base {args.base}: no such config file")
+    check_extra(extra)
+
+
+def grid_cells(args: argparse.Namespace) -> list[Cell]:
+    """The grid's cells, paths made absolute (a Ray worker does not share the driver's working directory)."""
+    configs_dir = args.configs_dir.resolve()
+    return expand_grid(parse_variants(args.variants, configs_dir), parse_games(args.games), parse_seeds(args.seeds),
+                       out=args.out.resolve(), base=args.base.resolve(), configs_dir=configs_dir)
+
+
+def print_dry_run(console: Console, statuses: dict[Cell, Status], extra: list[str]) -> None:
+    """The grid's table, then each cell's `jedi fit` command (or why it is skipped)."""
+    console.print(render(statuses))
+    for cell in statuses:
+        if is_finished(cell):
+            print(f"# {cell.name}: skipped, {cell.scores} exists")
+            continue
+        print(f"# {cell.name}: {'resume from last.ckpt' if resumes(cell) else 'fresh start'}, log {cell.log}")
+        print(shlex.join(cell_command(cell, extra)))
+
+
+def launch(args: argparse.Namespace, statuses: dict[Cell, Status], extra: list[str], display: GridDisplay) -> None:
+    """Run the pending cells with the chosen launcher."""
+    if args.launcher == "local":
+        run_local(statuses, extra, display, args.max_parallel)
+        return
+    defaults = RayOptions()
+    options = RayOptions(address=args.address, gpus_per_cell=args.gpus_per_cell,
+                         cpus_per_cell=defaults.cpus_per_cell if args.cpus_per_cell is None else args.cpus_per_cell,
+                         max_retries=defaults.max_retries if args.max_retries is None else args.max_retries)
+    run_ray(statuses, extra, display, options)
+
+
+def interrupt(signum: int, frame: object) -> NoReturn:
+    """SIGTERM handler: stop like Ctrl-C (the launchers stop their fits)."""
+    raise KeyboardInterrupt
+
+
+def write_report(runs: list[Path], out: Path) -> int:
+    """`jedi report` over the runs into `<out>/report.json`, `report.md`, `plots/`; a refusal is its one-line reason, 2."""
+    from jedi.scoring.report import main as report_main
+
+    if not runs:
+        print("jedi ablate: no finished runs to report", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    argv = ["--runs", *map(str, runs), "--json", str(out / "report.json"), "--markdown", str(out / "report.md"),
+            "--plots", str(out / "plots"), "--quiet"]
+    status = report_main(argv)
+    if status != 0:
+        print("jedi ablate: no report written (the reason is above)", file=sys.stderr)
+    return status
+
+
+def summarize(statuses: dict[Cell, Status]) -> int:
+    """Print the cells' counts and each failed cell with its fit.log; 0 if none failed, else 1."""
+    failed = [(cell, status) for cell, status in statuses.items() if status.state == FAILED]
+    print(f"jedi ablate: {len(statuses)} cells: {counts(statuses)}")
+    for cell, status in failed:
+        print(f"  {status.label}: {cell.name}, see {cell.log}")
+    return EXIT_FAILED if failed else 0
+
+
+def exit_with(status: int) -> int:
+    """Print the exit status and return it."""
+    print(f"jedi ablate: exit status {status}")
+    return status
+
+
+def run(args: argparse.Namespace, extra: list[str]) -> int:
+    """Validate everything, then dry-run, report, or run the grid and report over it."""
+    check_args(args, extra)
+    if args.launcher == "ray":
+        import_ray()
+    out = args.out.resolve()
+    if args.report and args.variants is None:
+        if not out.is_dir():
+            raise GridError(f"--report: {args.out} is not a directory")
+        return write_report([out], out)
+    cells = grid_cells(args)
+    if args.report:
+        return write_report([cell.run_dir for cell in cells if is_finished(cell)], out)
+    statuses = {cell: Status(SKIPPED if is_finished(cell) else PENDING) for cell in cells}
+    console = Console()
+    if args.dry_run:
+        print_dry_run(console, statuses, extra)
+        return 0
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        with GridDisplay(statuses, console) as display:
+            if any(status.state == PENDING for status in statuses.values()):
+                launch(args, statuses, extra, display)
+                display.refresh()
+    except KeyboardInterrupt:
+        summarize(statuses)
+        print("jedi ablate: interrupted; run the same command again to resume", file=sys.stderr)
+        return exit_with(EXIT_INTERRUPTED)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    write_report([cell.run_dir for cell in cells if is_finished(cell)], out)
+    return exit_with(summarize(statuses))
+
+
+def main(argv: list[str]) -> int:
+    """Run `jedi ablate ARGS [-- FIT ARGS]`; bad input is a one-line error and exit status 2, with nothing started."""
+    own, extra = split_extra(argv)
+    try:
+        return run(build_parser().parse_args(own), extra)
+    except (GridError, UnknownGameError) as e:
+        print(f"jedi ablate: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RayStartError as e:
+        print(f"jedi ablate: error: {e}", file=sys.stderr)
+        return EXIT_FAILED

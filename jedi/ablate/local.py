@@ -1,0 +1,119 @@
+"""The local launcher: cells as `jedi fit` subprocesses, at most N at once, each pinned to one GPU when there are GPUs."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from datetime import datetime
+
+from jedi.ablate.grid import Cell, cell_command, is_finished, resumes
+from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Status
+
+POLL_S = 1.0
+STOP_GRACE_S = 30.0  # a fit stopped by SIGTERM gets this long before SIGKILL
+PR_SET_PDEATHSIG = 1
+PRCTL = ctypes.CDLL(None).prctl if sys.platform.startswith("linux") else None  # looked up here, not in the forked child
+
+
+def die_with_parent() -> None:
+    """In the child, before exec: Linux sends it SIGTERM when the process that started it dies (even by SIGKILL)."""
+    if PRCTL is not None:
+        PRCTL(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def start_cell(cell: Cell, extra: list[str], env: dict[str, str] | None = None) -> subprocess.Popen:
+    """Start the cell's `jedi fit` (resuming if it has a last.ckpt), its stdout and stderr appended to its fit.log."""
+    command = cell_command(cell, extra)
+    cell.run_dir.mkdir(parents=True, exist_ok=True)
+    with cell.log.open("a") as log:
+        what = "resume" if resumes(cell) else "fresh start"
+        log.write(f"== jedi ablate {datetime.now().isoformat(timespec='seconds')} on {os.uname().nodename}, {what}: "
+                  f"{shlex.join(command)}\n")
+        log.flush()
+        return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                env={**(env or os.environ), "PYTHONUNBUFFERED": "1"}, start_new_session=True,
+                                preexec_fn=die_with_parent)
+
+
+def signal_group(process: subprocess.Popen, sig: int) -> None:
+    """Send `sig` to the fit's process group (the fit and its evaluation workers), if it is still there."""
+    try:
+        os.killpg(process.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def stop(processes: list[subprocess.Popen]) -> None:
+    """SIGTERM the fits, SIGKILL those still there after the grace period (a fit's last.ckpt is at most an epoch old)."""
+    for process in processes:
+        signal_group(process, signal.SIGTERM)
+    deadline = time.monotonic() + STOP_GRACE_S
+    for process in processes:
+        try:
+            process.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            signal_group(process, signal.SIGKILL)
+            process.wait()
+
+
+def run_cell(cell: Cell, extra: list[str]) -> int:
+    """Run the cell's fit to the end and return its exit status (0 at once if it already finished); stop it if interrupted."""
+    if is_finished(cell):
+        return 0
+    process = start_cell(cell, extra)
+    try:
+        return process.wait()
+    finally:
+        if process.poll() is None:
+            stop([process])
+
+
+def finished_status(cell: Cell, returncode: int) -> Status:
+    """Done when the fit exited 0 and wrote scores.json; failed with the reason otherwise."""
+    if returncode == 0 and is_finished(cell):
+        return Status(DONE)
+    return Status(FAILED, f"exit {returncode}" if returncode else "exit 0 without scores.json")
+
+
+def visible_gpus() -> list[str]:
+    """The GPUs this process may use, as CUDA_VISIBLE_DEVICES entries for the cells."""
+    visible = os.environ.get("CUDA_VISIBLE_DEVICES")
+    if visible is not None:
+        return [d.strip() for d in visible.split(",") if d.strip()]
+    import torch
+
+    return [str(i) for i in range(torch.cuda.device_count())]
+
+
+def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay, max_parallel: int | None) -> None:
+    """Run every pending cell, `max_parallel` at once (default: one per GPU, or one), each on the least busy GPU."""
+    gpus = visible_gpus()
+    max_parallel = max_parallel or max(1, len(gpus))
+    queue = [cell for cell, status in statuses.items() if status.state == PENDING]
+    running: dict[Cell, tuple[subprocess.Popen, str | None]] = {}
+    try:
+        while queue or running:
+            while queue and len(running) < max_parallel:
+                cell = queue.pop(0)
+                busy = Counter(gpu for _, gpu in running.values())
+                gpu = min(gpus, key=lambda g: busy[g]) if gpus else None
+                env = {**os.environ, "CUDA_VISIBLE_DEVICES": gpu} if gpu is not None else None
+                running[cell] = (start_cell(cell, extra, env), gpu)
+                statuses[cell] = Status(RUNNING, f"GPU {gpu}" if gpu is not None else "")
+            for cell, (process, _) in list(running.items()):
+                if process.poll() is not None:
+                    statuses[cell] = finished_status(cell, process.returncode)
+                    del running[cell]
+            display.refresh()
+            if running:
+                time.sleep(POLL_S)
+    finally:
+        stop([process for process, _ in running.values()])
+        for cell in running:
+            statuses[cell] = Status(FAILED, "interrupted")

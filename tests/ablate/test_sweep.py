@@ -1,0 +1,121 @@
+"""`jedi ablate` as a user runs it: real `jedi fit` cells on ALE Breakout (configs/debug.yaml, 1 epoch), locally and on Ray."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).parent
+FIT_ARGS = ["--", "--trainer.max_epochs", "1", "--evaluation.episodes", "1", "--evaluation.num_envs", "1"]
+METHODS = {"jedi": "JEDI", "variant_b": "JEDI-b"}
+
+
+def ablate_argv(out: Path, *args: str, variants: str = "jedi,variant_b", fit_args: list[str] = FIT_ARGS) -> list[str]:
+    """`python -m jedi ablate` over jedi + the test variant on Breakout, seed 1, with one-epoch fits."""
+    return [sys.executable, "-m", "jedi", "ablate", "--variants", variants, "--games", "Breakout", "--seeds", "1",
+            "--base", str(ROOT / "configs" / "debug.yaml"), "--configs-dir", str(HERE), "--out", str(out), *args, *fit_args]
+
+
+def ablate(out: Path, *args: str) -> subprocess.CompletedProcess:
+    """Run the sweep to its end."""
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    return subprocess.run(ablate_argv(out, *args), cwd=ROOT, capture_output=True, text=True, timeout=900, env=env)
+
+
+def runs(out: Path) -> dict[str, Path]:
+    """The grid's two run directories by variant."""
+    return {variant: out / variant / "Breakout-seed1" for variant in METHODS}
+
+
+def fits_running_in(out: Path) -> list[int]:
+    """Pids of processes whose command line names a directory under `out` (the grid's fits)."""
+    pids = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            cmdline = (proc / "cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if f"{out}/" in cmdline and " fit" in cmdline.replace("\0", " "):
+            pids.append(int(proc.name))
+    return pids
+
+
+def assert_finished_with_their_methods(out: Path) -> None:
+    """Both cells wrote scores.json with their variant's method, after one epoch's 200 env steps."""
+    for variant, run in runs(out).items():
+        scores = json.loads((run / "scores.json").read_text())
+        assert (scores["method"], scores["game"], scores["seed"]) == (METHODS[variant], "Breakout", 1)
+        assert scores["env_steps"] == 200 and len(scores["episode_returns"]) == 1
+        assert "epoch 1/1 | env 200/400" in (run / "fit.log").read_text()
+
+
+def assert_rerun_skips(out: Path, *args: str) -> None:
+    """A second sweep starts no fit: fit.logs unchanged, both cells skipped(done), exit status 0."""
+    logs = {run: (run / "fit.log").read_text() for run in runs(out).values()}
+    again = ablate(out, *args)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert {run: (run / "fit.log").read_text() for run in logs} == logs
+    assert "0 done, 0 failed, 2 skipped(done)" in again.stdout and "Started a local Ray instance" not in again.stderr
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
+def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_cells(tmp_path):
+    out = tmp_path / "grid"
+    jedi_run = runs(out)["jedi"]
+    sweep = subprocess.Popen(ablate_argv(out, "--max-parallel", "2"), cwd=ROOT, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 900
+    while not (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None, "no epoch finished in 15 minutes"
+    assert len(fits_running_in(out)) >= 2, "both cells should be running"
+    sweep.send_signal(signal.SIGINT)  # Ctrl-C: the evaluation after the epoch has not finished yet
+    stdout, stderr = sweep.communicate(timeout=120)
+    assert sweep.returncode == 130, stderr[-3000:]
+    assert "failed (interrupted)" in stdout and "jedi ablate: exit status 130" in stdout
+    assert "run the same command again to resume" in stderr
+    assert not fits_running_in(out) and not (jedi_run / "scores.json").exists()
+
+    done = ablate(out)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert_finished_with_their_methods(out)
+    headers = [line for line in (jedi_run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+    assert len(headers) == 2 and "fresh start" in headers[0]
+    assert "resume" in headers[1] and f"--ckpt_path {jedi_run}/checkpoints/last.ckpt" in headers[1]
+    assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in done.stdout
+    assert done.stdout.rstrip().endswith("jedi ablate: exit status 0")
+    assert "no game of subset human_optimal is scored" in done.stderr and not (out / "report.json").exists()  # refused: exit 0
+    assert_rerun_skips(out)
+
+
+def test_a_failed_fit_is_named_with_its_log_and_the_exit_status_is_1(tmp_path):
+    out = tmp_path / "grid"
+    argv = ablate_argv(out, variants="jedi", fit_args=["--", "--model.no_such_key", "1"])
+    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    log = out / "jedi" / "Breakout-seed1" / "fit.log"
+    assert done.returncode == 1, done.stderr[-3000:]
+    assert f"failed (exit 2): jedi/Breakout-seed1, see {log}" in done.stdout
+    assert "1 failed" in done.stdout and done.stdout.rstrip().endswith("jedi ablate: exit status 1")
+    assert "no_such_key" in log.read_text() and "no finished runs to report" in done.stderr
+
+
+def test_a_ray_sweep_on_a_local_instance_runs_each_cell_as_a_task_then_skips_finished_cells(tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "grid"
+    done = ablate(out, "--launcher", "ray", "--cpus-per-cell", "1", "--max-retries", "1")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "Started a local Ray instance" in done.stderr
+    assert_finished_with_their_methods(out)
+    for run in runs(out).values():
+        headers = [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+        assert len(headers) == 1 and "fresh start" in headers[0]
+    assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in done.stdout
+    assert_rerun_skips(out, "--launcher", "ray")
