@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 80
+  max_epochs: 120                 # ~23 min on 2 cores (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
@@ -31,7 +31,7 @@ model:
     entropy_weight: 0.01
     optim: {lr: 1.0e-3, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
-  budget: 8400
+  budget: 12400                   # 500 random steps, then 100 per epoch
   steps_per_epoch: 100
   first_epoch_min_steps: 500
   first_epoch_max_steps: 500
