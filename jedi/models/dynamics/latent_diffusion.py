@@ -82,11 +82,10 @@ class LatentDiffusion(DiffusionDynamics):
         """C(z) = s tanh(z / s) like E's output (the identity with `clamp: null`)."""
         return z if self.clamp is None else soft_clamp(z, self.clamp)
 
-    def latents_for_dynamics(self, batch: dict[str, Any]) -> torch.Tensor:
-        """E's latents (B, L, C, h, w) of the batch: with gradient into E unless `dynamics_grad` is off."""
-        z = self.encode(batch["obs"])  # (B, L, C, h, w)
+    def for_dynamics(self, z: torch.Tensor) -> torch.Tensor:
+        """E's latents as the JEDI loss sees them: with gradient into E unless `dynamics_grad` is off."""
         return z if self.dynamics_grad else z.detach()
 
     def loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """The JEDI loss on segments of n + k frames: k terms, each denoising frame n + i from the n before it."""
-        return self.sequence_loss(self.latents_for_dynamics(batch), batch)
+        return self.sequence_loss(self.for_dynamics(self.encode(batch["obs"])), batch)
