@@ -15,6 +15,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).parent
 FIT_ARGS = ["--", "--trainer.max_epochs", "1", "--evaluation.episodes", "1", "--evaluation.num_envs", "1"]
+# Two epochs for the interrupted sweep: after the first last.ckpt a whole epoch is left, so Ctrl-C lands mid-run
+# even on a fast machine (with one epoch, only a 1-episode evaluation was left and the sweep could finish first).
+TWO_EPOCHS = ["--", "--trainer.max_epochs", "2", "--evaluation.episodes", "1", "--evaluation.num_envs", "1"]
 METHODS = {"jedi": "JEDI", "variant_b": "JEDI-b"}
 
 
@@ -24,10 +27,11 @@ def ablate_argv(out: Path, *args: str, variants: str = "jedi,variant_b", fit_arg
             "--base", str(ROOT / "configs" / "debug.yaml"), "--configs-dir", str(HERE), "--out", str(out), *args, *fit_args]
 
 
-def ablate(out: Path, *args: str) -> subprocess.CompletedProcess:
+def ablate(out: Path, *args: str, fit_args: list[str] = FIT_ARGS) -> subprocess.CompletedProcess:
     """Run the sweep to its end."""
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    return subprocess.run(ablate_argv(out, *args), cwd=ROOT, capture_output=True, text=True, timeout=900, env=env)
+    return subprocess.run(ablate_argv(out, *args, fit_args=fit_args), cwd=ROOT, capture_output=True, text=True, timeout=900,
+                          env=env)
 
 
 def runs(out: Path) -> dict[str, Path]:
@@ -48,13 +52,14 @@ def fits_running_in(out: Path) -> list[int]:
     return pids
 
 
-def assert_finished_with_their_methods(out: Path) -> None:
-    """Both cells wrote scores.json with their variant's method, after one epoch's 200 env steps."""
+def assert_finished_with_their_methods(out: Path, epochs: int = 1) -> None:
+    """Both cells wrote scores.json with their variant's method, after 200 env steps then 50 per further epoch."""
+    steps = 200 + 50 * (epochs - 1)
     for variant, run in runs(out).items():
         scores = json.loads((run / "scores.json").read_text())
         assert (scores["method"], scores["game"], scores["seed"]) == (METHODS[variant], "Breakout", 1)
-        assert scores["env_steps"] == 200 and len(scores["episode_returns"]) == 1
-        assert "epoch 1/1 | env 200/400" in (run / "fit.log").read_text()
+        assert scores["env_steps"] == steps and len(scores["episode_returns"]) == 1
+        assert f"epoch {epochs}/{epochs} | env {steps}/400" in (run / "fit.log").read_text()
 
 
 def assert_rerun_skips(out: Path, *args: str) -> None:
@@ -70,7 +75,7 @@ def assert_rerun_skips(out: Path, *args: str) -> None:
 def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_cells(tmp_path):
     out = tmp_path / "grid"
     jedi_run = runs(out)["jedi"]
-    sweep = subprocess.Popen(ablate_argv(out, "--max-parallel", "2"), cwd=ROOT, stdout=subprocess.PIPE,
+    sweep = subprocess.Popen(ablate_argv(out, "--max-parallel", "2", fit_args=TWO_EPOCHS), cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 900
     while not (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None and time.monotonic() < deadline:
@@ -84,9 +89,9 @@ def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_ce
     assert "run the same command again to resume" in stderr
     assert not fits_running_in(out) and not (jedi_run / "scores.json").exists()
 
-    done = ablate(out)
+    done = ablate(out, fit_args=TWO_EPOCHS)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert_finished_with_their_methods(out)
+    assert_finished_with_their_methods(out, epochs=2)
     headers = [line for line in (jedi_run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
     assert len(headers) == 2 and "fresh start" in headers[0]
     assert "resume" in headers[1] and f"--ckpt_path {jedi_run}/checkpoints/last.ckpt" in headers[1]
