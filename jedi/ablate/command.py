@@ -128,7 +128,7 @@ def launch(args: argparse.Namespace, statuses: dict[Cell, Status], extra: list[s
 
 
 def interrupt(signum: int, frame: object) -> NoReturn:
-    """SIGTERM handler: stop like Ctrl-C (the launchers stop their fits)."""
+    """SIGINT / SIGTERM handler: raise KeyboardInterrupt (the launchers stop their fits)."""
     raise KeyboardInterrupt
 
 
@@ -180,7 +180,8 @@ def run(args: argparse.Namespace, extra: list[str]) -> int:
     if args.dry_run:
         print_dry_run(console, statuses, extra)
         return 0
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    # Ctrl-C and SIGTERM both stop the grid, also when started from a script that ignores SIGINT (`cmd &`)
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         with GridDisplay(statuses, console) as display:
             if any(status.state == PENDING for status in statuses.values()):
@@ -191,7 +192,8 @@ def run(args: argparse.Namespace, extra: list[str]) -> int:
         print("jedi ablate: interrupted; run the same command again to resume", file=sys.stderr)
         return exit_with(EXIT_INTERRUPTED)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     write_report([cell.run_dir for cell in cells if is_finished(cell)], out)
     return exit_with(summarize(statuses))
 
