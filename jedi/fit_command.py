@@ -20,6 +20,7 @@ from jedi.checkpoint_io import AtomicCheckpointIO, CheckpointError, load_checkpo
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.replay import ReplayError
 from jedi.envs.games import num_actions
+from jedi.run_lock import RunLockedError, lock_run
 from jedi.scoring.games import UnknownGameError
 from jedi.trainer import JediTrainer
 
@@ -82,7 +83,10 @@ class JediCLI(LightningCLI):
         parser.link_arguments("data.game", "model.dynamics.init_args.num_actions", compute_fn=num_actions)
 
     def before_instantiate_classes(self) -> None:
-        """Default run directory from the game and seed; checkpoints inside it; dataloaders reloaded every epoch."""
+        """Default run directory from the game and seed; checkpoints inside it; dataloaders reloaded every epoch.
+
+        `fit` locks the run directory first: a second fit on it ends with a one-line error before touching it.
+        """
         cfg = self.config[self.subcommand] if self.subcommand else self.config
         trainer = cfg.trainer
         if not trainer.default_root_dir:
@@ -91,6 +95,8 @@ class JediCLI(LightningCLI):
             if not cfg[key].dirpath:
                 cfg[key].dirpath = str(Path(trainer.default_root_dir) / "checkpoints")
         trainer.reload_dataloaders_every_n_epochs = 1  # each epoch samples from the data collected at its start
+        if self.subcommand == "fit":
+            self.run_lock = lock_run(Path(trainer.default_root_dir))  # held until this process ends
 
     def _parse_ckpt_path(self) -> None:
         """Read a given checkpoint file with `load_checkpoint_file` first: a corrupt one is a one-line CheckpointError."""
@@ -120,11 +126,11 @@ def make_cli(argv: list[str], run: bool = True) -> JediCLI:
 
 
 def main(argv: list[str]) -> int:
-    """Run `jedi fit|evaluate ARGS`; bad checkpoints, games and replays end with a one-line error, status 2."""
+    """Run `jedi fit|evaluate ARGS`; bad checkpoints, games, replays and a locked run end with a one-line error, status 2."""
     set_cpu_threads()
     try:
         make_cli(argv)
-    except (CheckpointError, ReplayError, UnknownGameError) as e:
+    except (CheckpointError, ReplayError, RunLockedError, UnknownGameError) as e:
         print(f"jedi: error: {e}", file=sys.stderr)
         return 2
     return 0

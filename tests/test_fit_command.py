@@ -13,6 +13,7 @@ import pytest
 import torch
 
 from jedi.scoring.io import read_run_dirs
+from tests.test_run_lock import hold_in_subprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 DEBUG = ROOT / "configs" / "debug.yaml"
@@ -110,3 +111,16 @@ def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path
     assert done.returncode == 2
     assert message in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing(tmp_path):
+    run = tmp_path / "run"
+    holder = hold_in_subprocess(run)
+    try:
+        done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run), check=False)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert f"another jedi fit (pid {holder.pid}) is running in {run}" in done.stderr
+    assert sorted(p.name for p in run.iterdir()) == [".lock"]  # no config.yaml, checkpoints or replay written

@@ -14,9 +14,11 @@ from datetime import datetime
 
 from jedi.ablate.grid import Cell, cell_command, is_finished, resumes
 from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Status
+from jedi.run_lock import wait_until_unlocked
 
 POLL_S = 1.0
 STOP_GRACE_S = 30.0  # a fit stopped by SIGTERM gets this long before SIGKILL
+LOCK_WAIT_S = 120.0  # a cell's start waits this long for an earlier fit of it (a lost worker's, stopping) to exit
 PR_SET_PDEATHSIG = 1
 PRCTL = ctypes.CDLL(None).prctl if sys.platform.startswith("linux") else None  # looked up here, not in the forked child
 
@@ -28,9 +30,13 @@ def die_with_parent() -> None:
 
 
 def start_cell(cell: Cell, extra: list[str], env: dict[str, str] | None = None) -> subprocess.Popen:
-    """Start the cell's `jedi fit` (resuming if it has a last.ckpt), its stdout and stderr appended to its fit.log."""
+    """Start the cell's `jedi fit` (resuming if it has a last.ckpt), its stdout and stderr appended to its fit.log.
+
+    It first waits for the run directory's lock: the fit of a lost Ray worker gets SIGTERM (die_with_parent) and
+    may still be stopping when the retry starts. A fit still holding it after that fails with a one-line error.
+    """
+    wait_until_unlocked(cell.run_dir, LOCK_WAIT_S)
     command = cell_command(cell, extra)
-    cell.run_dir.mkdir(parents=True, exist_ok=True)
     with cell.log.open("a") as log:
         what = "resume" if resumes(cell) else "fresh start"
         log.write(f"== jedi ablate {datetime.now().isoformat(timespec='seconds')} on {os.uname().nodename}, {what}: "

@@ -112,15 +112,34 @@ def test_a_failed_fit_is_named_with_its_log_and_the_exit_status_is_1(tmp_path):
     assert "no_such_key" in log.read_text() and "no finished runs to report" in done.stderr
 
 
-def test_a_ray_sweep_on_a_local_instance_runs_each_cell_as_a_task_then_skips_finished_cells(tmp_path):
+def parent_pid(pid: int) -> int:
+    """The parent of process `pid` (field 4 of /proc/PID/stat)."""
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
+def test_a_ray_sweep_retries_a_lost_workers_cell_from_its_last_checkpoint_then_skips_finished_cells(tmp_path):
     pytest.importorskip("ray")
     out = tmp_path / "grid"
-    done = ablate(out, "--launcher", "ray", "--cpus-per-cell", "1", "--max-retries", "1")
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "Started a local Ray instance" in done.stderr
-    assert_finished_with_their_methods(out)
-    for run in runs(out).values():
-        headers = [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
-        assert len(headers) == 1 and "fresh start" in headers[0]
-    assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in done.stdout
+    jedi_run, other_run = runs(out)["jedi"], runs(out)["variant_b"]
+    sweep = subprocess.Popen(ablate_argv(out, "--launcher", "ray", "--cpus-per-cell", "1", "--max-retries", "1",
+                                         fit_args=TWO_EPOCHS),
+                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"})
+    deadline = time.monotonic() + 900
+    while not (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    fits = fits_running_in(jedi_run)
+    assert len(fits) == 1 and sweep.poll() is None, "the jedi cell should be running after its first epoch"
+    worker = parent_pid(fits[0])  # the Ray worker running the cell's task
+    os.kill(worker, signal.SIGKILL)  # the node loses the worker; Ray retries the task on another
+    stdout, stderr = sweep.communicate(timeout=900)
+    assert sweep.returncode == 0, stderr[-3000:]
+    assert "Started a local Ray instance" in stderr
+    assert_finished_with_their_methods(out, epochs=2)
+    headers = [line for line in (jedi_run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+    assert len(headers) == 2 and "fresh start" in headers[0]
+    assert "resume" in headers[1] and f"--ckpt_path {jedi_run}/checkpoints/last.ckpt" in headers[1]
+    assert sum(line.startswith("== jedi ablate") for line in (other_run / "fit.log").read_text().splitlines()) == 1
+    assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in stdout
     assert_rerun_skips(out, "--launcher", "ray")
