@@ -4,6 +4,7 @@
     python tools/bench.py --json          # {"<variant>": {"wm_update_s", "reward_update_s", "imagine_s",
                                           #   "actor_critic_update_s", "peak_mem_mb", "params": {...}}, "ratios": {...}}
     python tools/bench.py --variants jedi --repeats 5
+    python tools/bench.py --variants pixel_diffusion --steps wm_update_s,imagine_s   # only these measurements
 
 A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablations/ (merged over configs/jedi.yaml).
 The imagined rollout is H = 15 steps of policy, 3 Euler steps of D and R, from a batch of 32 4-frame segments.
@@ -38,6 +39,7 @@ DIAMOND_CPU = {"wm_update_s": 14.8, "reward_update_s": 16.5, "imagine_s": 75.0, 
                "params": {"denoiser": 4.41e6, "reward_end": 5.90e6, "actor_critic": 3.24e6}}
 # The issue's targets on this CPU, JEDI against pixel_diffusion in one run: ratio name -> (bound, "min" or "max").
 TARGETS = {"imagine_speedup": (10.0, "min"), "wm_update_speedup": (4.0, "min"), "peak_mem_fraction": (0.40, "max")}
+STEPS = ("wm_update_s", "reward_update_s", "imagine_s", "actor_critic_update_s")
 
 
 def build_agent(configs: list[Path]) -> Any:
@@ -73,8 +75,8 @@ def random_batch(phase: str, length: int, frame: tuple[int, int, int], device: A
             "mask_step": torch.ones(b, length, dtype=torch.bool, device=device)}
 
 
-def measure(variant: str, repeats: int) -> dict[str, Any]:
-    """Time each step of one variant in this process; returns its measurements."""
+def measure(variant: str, repeats: int, only: tuple[str, ...] = STEPS) -> dict[str, Any]:
+    """Time the steps `only` of one variant in this process; returns its measurements."""
     import torch
     import yaml
 
@@ -116,6 +118,8 @@ def measure(variant: str, repeats: int) -> dict[str, Any]:
     }
     out: dict[str, Any] = {}
     for name, fn in steps.items():
+        if name not in only:
+            continue
         times = []
         for i in range(repeats + 1):
             if cuda:
@@ -153,13 +157,10 @@ def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
     if not {"jedi", "pixel_diffusion"} <= results.keys():
         return {}
     jedi, pixel = results["jedi"], results["pixel_diffusion"]
-    return {"imagine_speedup": pixel["imagine_s"] / jedi["imagine_s"],
-            "wm_update_speedup": pixel["wm_update_s"] / jedi["wm_update_s"],
-            "reward_update_speedup": pixel["reward_update_s"] / jedi["reward_update_s"],
-            "actor_critic_update_speedup": pixel["actor_critic_update_s"] / jedi["actor_critic_update_s"],
-            "peak_mem_fraction": jedi["peak_model_mem_mb"] / pixel["peak_model_mem_mb"],
-            "peak_rss_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"],
-            **{f"pixel_vs_diamond_{k}": DIAMOND_CPU[k] / pixel[k] for k in ("wm_update_s", "reward_update_s", "imagine_s")}}
+    out = {f"{k.removesuffix('_s')}_speedup": pixel[k] / jedi[k] for k in STEPS if k in jedi and k in pixel}
+    out |= {"peak_mem_fraction": jedi["peak_model_mem_mb"] / pixel["peak_model_mem_mb"],
+            "peak_rss_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"]}
+    return out | {f"pixel_vs_diamond_{k}": DIAMOND_CPU[k] / pixel[k] for k in STEPS if k in pixel and k in DIAMOND_CPU}
 
 
 def table(results: dict[str, dict[str, Any]]) -> str:
@@ -190,6 +191,15 @@ def table(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def step_list(text: str) -> tuple[str, ...]:
+    """`wm_update_s,imagine_s` -> the measurement names, each checked."""
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    unknown = [s for s in names if s not in STEPS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(f"unknown step(s) {', '.join(unknown) or text!r}; choose from {', '.join(STEPS)}")
+    return names
+
+
 def variant_list(text: str) -> list[str]:
     """`jedi,pixel_diffusion` -> the variant names, each checked."""
     names = [v.strip() for v in text.split(",") if v.strip()]
@@ -205,15 +215,17 @@ def main() -> int:
     p.add_argument("--variants", type=variant_list, default=["jedi", "pixel_diffusion"],
                    help=f"comma-separated, of: {', '.join(VARIANTS)} (default: jedi,pixel_diffusion)")
     p.add_argument("--repeats", type=int, default=3, help="timed steps per measurement (after one warm-up)")
+    p.add_argument("--steps", type=step_list, default=STEPS, help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one variant in this process
     a = p.parse_args()
     if a.worker:
-        print(json.dumps(measure(a.worker, a.repeats)))
+        print(json.dumps(measure(a.worker, a.repeats, a.steps)))
         return 0
     results = {}
     for variant in a.variants:
-        done = subprocess.run([sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats)],
+        done = subprocess.run([sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats),
+                               "--steps", ",".join(a.steps)],
                               capture_output=True, text=True, cwd=ROOT)
         if done.returncode:
             print(f"bench: variant {variant} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
