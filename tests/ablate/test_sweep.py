@@ -40,14 +40,14 @@ def runs(out: Path) -> dict[str, Path]:
 
 
 def fits_running_in(out: Path) -> list[int]:
-    """Pids of processes whose command line names a directory under `out` (the grid's fits)."""
+    """Pids of the `jedi fit` processes whose command line names `out` or a path under it (the grid's or a cell's fits)."""
     pids = []
     for proc in Path("/proc").glob("[0-9]*"):
         try:
-            cmdline = (proc / "cmdline").read_bytes().decode(errors="replace")
+            args = (proc / "cmdline").read_bytes().decode(errors="replace").split("\0")
         except OSError:
             continue
-        if f"{out}/" in cmdline and " fit" in cmdline.replace("\0", " "):
+        if "fit" in args and any(a == str(out) or a.startswith(f"{out}/") for a in args):
             pids.append(int(proc.name))
     return pids
 
