@@ -35,6 +35,7 @@ VARIANTS = {"jedi": [BASE]} | {p.stem: [BASE, p] for p in sorted((ROOT / "config
 NUM_ACTIONS = 18
 BATCH = 32
 # DIAMOND's own code on one 2-core CPU here, torch 2.13, batch 32 (DESIGN.md §5); no actor-critic update figure.
+# Another day's machine: docs/benchmarks.md has DIAMOND's code and ours timed on one machine (ratio 0.98-1.02).
 DIAMOND_CPU = {"wm_update_s": 14.8, "reward_update_s": 16.5, "imagine_s": 75.0, "peak_mem_mb": 8.5 * 1024,
                "params": {"denoiser": 4.41e6, "reward_end": 5.90e6, "actor_critic": 3.24e6}}
 # The issue's targets on this CPU, JEDI against pixel_diffusion in one run: ratio name -> (bound, "min" or "max").
