@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 120                 # ~23 min on 2 cores (docs/catch.md)
+  max_epochs: 120                 # 23-56 min on 2 cores, depending on the machine (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
