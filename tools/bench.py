@@ -26,6 +26,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -76,7 +77,7 @@ def random_batch(phase: str, length: int, frame: tuple[int, int, int], device: A
             "mask_step": torch.ones(b, length, dtype=torch.bool, device=device)}
 
 
-def measure(variant: str, repeats: int, only: tuple[str, ...] = STEPS) -> dict[str, Any]:
+def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[str, Any]:
     """Time the steps `only` of one variant in this process; returns its measurements."""
     import torch
     import yaml
@@ -192,31 +193,26 @@ def table(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def step_list(text: str) -> tuple[str, ...]:
-    """`wm_update_s,imagine_s` -> the measurement names, each checked."""
-    names = tuple(s.strip() for s in text.split(",") if s.strip())
-    unknown = [s for s in names if s not in STEPS]
-    if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown step(s) {', '.join(unknown) or text!r}; choose from {', '.join(STEPS)}")
-    return names
-
-
-def variant_list(text: str) -> list[str]:
-    """`jedi,pixel_diffusion` -> the variant names, each checked."""
-    names = [v.strip() for v in text.split(",") if v.strip()]
-    unknown = [v for v in names if v not in VARIANTS]
-    if unknown or not names:
-        raise argparse.ArgumentTypeError(f"unknown variant(s) {', '.join(unknown) or text!r}; choose from {', '.join(VARIANTS)}")
-    return names
+def checked_list(choices: Any, what: str) -> Any:
+    """An argparse type: `a,b` -> the names, each one of `choices` (a one-line error naming the unknown ones)."""
+    def parse(text: str) -> list[str]:
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        unknown = [n for n in names if n not in choices]
+        if unknown or not names:
+            raise argparse.ArgumentTypeError(f"unknown {what}(s) {', '.join(unknown) or text!r}; "
+                                             f"choose from {', '.join(choices)}")
+        return names
+    return parse
 
 
 def main() -> int:
     """Run every requested variant in its own process and print JSON or a table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--variants", type=variant_list, default=["jedi", "pixel_diffusion"],
+    p.add_argument("--variants", type=checked_list(VARIANTS, "variant"), default=["jedi", "pixel_diffusion"],
                    help=f"comma-separated, of: {', '.join(VARIANTS)} (default: jedi,pixel_diffusion)")
     p.add_argument("--repeats", type=int, default=3, help="timed steps per measurement (after one warm-up)")
-    p.add_argument("--steps", type=step_list, default=STEPS, help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
+    p.add_argument("--steps", type=checked_list(STEPS, "step"), default=STEPS,
+                   help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one variant in this process
     a = p.parse_args()

@@ -39,6 +39,11 @@ def runs(out: Path) -> dict[str, Path]:
     return {variant: out / variant / "Breakout-seed1" for variant in METHODS}
 
 
+def fit_headers(run: Path) -> list[str]:
+    """The lines `jedi ablate` wrote into a cell's fit.log, one per start of its fit (fresh start or resume)."""
+    return [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+
+
 def fits_running_in(out: Path) -> list[int]:
     """Pids of the `jedi fit` processes whose command line names `out` or a path under it (the grid's or a cell's fits)."""
     pids = []
@@ -92,7 +97,7 @@ def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_ce
     done = ablate(out, fit_args=TWO_EPOCHS)
     assert done.returncode == 0, done.stderr[-3000:]
     assert_finished_with_their_methods(out, epochs=2)
-    headers = [line for line in (jedi_run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+    headers = fit_headers(jedi_run)
     assert len(headers) == 2 and "fresh start" in headers[0]
     assert "resume" in headers[1] and f"--ckpt_path {jedi_run}/checkpoints/last.ckpt" in headers[1]
     assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in done.stdout
@@ -137,9 +142,9 @@ def test_a_ray_sweep_retries_a_lost_workers_cell_from_its_last_checkpoint_then_s
     assert sweep.returncode == 0, stderr[-3000:]
     assert "Started a local Ray instance" in stderr
     assert_finished_with_their_methods(out, epochs=2)
-    headers = [line for line in (jedi_run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+    headers = fit_headers(jedi_run)
     assert len(headers) == 2 and "fresh start" in headers[0]
     assert "resume" in headers[1] and f"--ckpt_path {jedi_run}/checkpoints/last.ckpt" in headers[1]
-    assert sum(line.startswith("== jedi ablate") for line in (other_run / "fit.log").read_text().splitlines()) == 1
+    assert len(fit_headers(other_run)) == 1
     assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in stdout
     assert_rerun_skips(out, "--launcher", "ray")
