@@ -35,6 +35,8 @@ class Agent(L.LightningModule):
     """A `WorldModel` (dynamics plugin + R) and an `ActorCritic`, trained by phase with manual optimization.
 
     `method` names the run in scores.json (default: the dynamics plugin's, e.g. "JEDI"); ablation configs set it.
+    `channels_last` stores every conv weight, and so every conv activation, as NHWC: ~11% faster updates on a
+    2-core CPU (oneDNN, docs/benchmarks.md); off by default, the NCHW layout of DIAMOND's code.
     Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
     warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
     """
@@ -47,6 +49,7 @@ class Agent(L.LightningModule):
         world_model_optim: WorldModelOptim | None = None,
         actor_critic: ActorCriticConfig | None = None,
         method: str | None = None,
+        channels_last: bool = False,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -62,6 +65,8 @@ class Agent(L.LightningModule):
                               "reward_end": self.world_model.optim.reward_end.max_grad_norm,
                               "actor_critic": self.actor_critic.config.optim.max_grad_norm}
         self._logs: dict[str, list[float]] = defaultdict(list)
+        if channels_last:
+            self.to(memory_format=torch.channels_last)
 
     def configure_optimizers(self) -> tuple[list[torch.optim.Optimizer], list[Any]]:
         """One optimizer and warm-up scheduler per phase, in PHASES order."""
