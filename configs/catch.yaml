@@ -13,9 +13,9 @@ data:
   env: {size: 32}                 # Catch's 10x5 board drawn at 32x32 (4x cheaper to encode than 64x64)
   frame_shape: [32, 32, 3]
   phases:
-    world_model: {batch_size: 16, segment_length: 6, steps_per_epoch: 24, first_epoch_steps: 1500}
-    reward_end: {batch_size: 16, segment_length: 10, steps_per_epoch: 12, first_epoch_steps: 800, beyond_end: true}
-    actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 36, first_epoch_steps: 200}
+    world_model: {batch_size: 16, segment_length: 6, steps_per_epoch: 24, first_epoch_steps: 1200}
+    reward_end: {batch_size: 16, segment_length: 10, steps_per_epoch: 12, first_epoch_steps: 600, beyond_end: true}
+    actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 32, first_epoch_steps: 200}
 model:
   channels_last: true             # NHWC convs: ~11% faster on CPU
   dynamics:

@@ -5,8 +5,10 @@
                                           #   "actor_critic_update_s", "peak_mem_mb", "params": {...}}, "ratios": {...}}
     python tools/bench.py --variants jedi --repeats 5
     python tools/bench.py --variants pixel_diffusion --steps wm_update_s,imagine_s   # only these measurements
+    python tools/bench.py --variants jedi,jedi+channels_last   # NCHW against NHWC convs (`model.channels_last`)
 
-A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablations/ (merged over configs/jedi.yaml).
+A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablations/ (merged over configs/jedi.yaml),
+optionally with `+channels_last`: the same models with `model.channels_last: true`.
 The imagined rollout is H = 15 steps of policy, 3 Euler steps of D and R, from a batch of 32 4-frame segments.
 
 Each variant runs in its own process so its peak memory is its own (peak RSS on CPU, peak CUDA allocation on a
@@ -33,6 +35,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "configs" / "jedi.yaml"
 VARIANTS = {"jedi": [BASE]} | {p.stem: [BASE, p] for p in sorted((ROOT / "configs" / "ablations").glob("*.yaml"))}
+CHANNELS_LAST = "+channels_last"
+CHOICES = [*VARIANTS, *(v + CHANNELS_LAST for v in VARIANTS)]
 NUM_ACTIONS = 18
 BATCH = 32
 # DIAMOND's own code on one 2-core CPU here, torch 2.13, batch 32 (DESIGN.md §5); no actor-critic update figure.
@@ -44,7 +48,7 @@ TARGETS = {"imagine_speedup": (10.0, "min"), "wm_update_speedup": (4.0, "min"), 
 STEPS = ("wm_update_s", "reward_update_s", "imagine_s", "actor_critic_update_s")
 
 
-def build_agent(configs: list[Path]) -> Any:
+def build_agent(configs: list[Path], channels_last: bool = False) -> Any:
     """The Agent of the config files' merged `model` sections (jsonargparse, as `jedi fit` builds it), 18 actions."""
     import yaml
     from jsonargparse import ArgumentParser
@@ -59,6 +63,7 @@ def build_agent(configs: list[Path]) -> Any:
         cfg = parser.parse_object({"model": model}, cfg_base=cfg)
     cfg.model.num_actions = NUM_ACTIONS
     cfg.model.dynamics.init_args.num_actions = NUM_ACTIONS
+    cfg.model.channels_last = cfg.model.channels_last or channels_last
     return parser.instantiate_classes(cfg).model
 
 
@@ -88,10 +93,10 @@ def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[s
     cuda = torch.cuda.is_available()
     device = torch.device("cuda" if cuda else "cpu")
     set_cpu_threads()
-    configs = VARIANTS[variant]
+    configs = VARIANTS[variant.removesuffix(CHANNELS_LAST)]
     phases = yaml.safe_load(BASE.read_text())["data"]["phases"]
     import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
-    agent = build_agent(configs).to(device)
+    agent = build_agent(configs, variant.endswith(CHANNELS_LAST)).to(device)
     wm, ac = agent.world_model, agent.actor_critic
     optims = wm.make_optimizers() | {"actor_critic": ac.make_optimizer()}
     frame = (64, 64, 3)  # Atari frames
@@ -154,12 +159,21 @@ def params(agent: Any) -> dict[str, int]:
     return count
 
 
+def speedups(slow: dict[str, Any], fast: dict[str, Any], prefix: str = "") -> dict[str, float]:
+    """`<prefix><step>_speedup`: slow's time over fast's, for each step both measured."""
+    return {f"{prefix}{k.removesuffix('_s')}_speedup": slow[k] / fast[k] for k in STEPS if k in slow and k in fast}
+
+
 def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
-    """JEDI against pixel_diffusion (same run): speed-ups of the rollout and updates, and the peak-memory fraction."""
+    """JEDI against pixel_diffusion (same run): speed-ups, the peak-memory fraction; NHWC over NCHW per variant."""
+    out = {}
+    for name in results:
+        if name.endswith(CHANNELS_LAST) and name.removesuffix(CHANNELS_LAST) in results:
+            out |= speedups(results[name.removesuffix(CHANNELS_LAST)], results[name], f"{name}:")
     if not {"jedi", "pixel_diffusion"} <= results.keys():
-        return {}
+        return out
     jedi, pixel = results["jedi"], results["pixel_diffusion"]
-    out = {f"{k.removesuffix('_s')}_speedup": pixel[k] / jedi[k] for k in STEPS if k in jedi and k in pixel}
+    out |= speedups(pixel, jedi)
     out |= {"peak_mem_fraction": jedi["peak_model_mem_mb"] / pixel["peak_model_mem_mb"],
             "peak_rss_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"]}
     return out | {f"pixel_vs_diamond_{k}": DIAMOND_CPU[k] / pixel[k] for k in STEPS if k in pixel and k in DIAMOND_CPU}
@@ -172,24 +186,25 @@ def table(results: dict[str, dict[str, Any]]) -> str:
             ("peak_model_mem_mb", "  of it models + steps, MB")]
     names = [*results, "DIAMOND (§5, CPU)"]
     columns = {**results, "DIAMOND (§5, CPU)": DIAMOND_CPU}
-    lines = [f"{'':<26}" + "".join(f"{n:>20}" for n in names)]
+    width = max(20, *(len(n) + 2 for n in names))
+    lines = [f"{'':<26}" + "".join(f"{n:>{width}}" for n in names)]
     for key, label in rows:
         cells = []
         for n in names:
             value = columns[n].get(key)
-            cells.append(f"{value:>20.3f}" if isinstance(value, float) else f"{'-':>20}")
+            cells.append(f"{value:>{width}.3f}" if isinstance(value, float) else f"{'-':>{width}}")
         lines.append(f"{label:<26}" + "".join(cells))
     components = ["encoder", "denoiser", "reward_end", "actor_critic"]
     components += ["decoder"] if any("decoder" in r["params"] for r in results.values()) else []
     for component in components:
-        cells = [f"{columns[n]['params'].get(component, 0) / 1e6:>19.2f}M" for n in names]
+        cells = [f"{columns[n]['params'].get(component, 0) / 1e6:>{width - 1}.2f}M" for n in names]
         lines.append(f"{'params ' + component:<26}" + "".join(cells))
     lines.append(f"device: {next(iter(results.values()))['device']}")
     for name, value in ratios(results).items():
         bound = TARGETS.get(name)
         verdict = "" if bound is None else (f"  (target {'>=' if bound[1] == 'min' else '<='} {bound[0]:g}: "
                                              f"{'met' if (value >= bound[0]) == (bound[1] == 'min') else 'NOT met'})")
-        lines.append(f"{name:<38}{value:>8.2f}{verdict}")
+        lines.append(f"{name:<50}{value:>8.2f}{verdict}")
     return "\n".join(lines)
 
 
@@ -208,8 +223,9 @@ def checked_list(choices: Any, what: str) -> Any:
 def main() -> int:
     """Run every requested variant in its own process and print JSON or a table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--variants", type=checked_list(VARIANTS, "variant"), default=["jedi", "pixel_diffusion"],
-                   help=f"comma-separated, of: {', '.join(VARIANTS)} (default: jedi,pixel_diffusion)")
+    p.add_argument("--variants", type=checked_list(CHOICES, "variant"), default=["jedi", "pixel_diffusion"],
+                   help=f"comma-separated, of: {', '.join(VARIANTS)}, each optionally with {CHANNELS_LAST} "
+                        "(default: jedi,pixel_diffusion)")
     p.add_argument("--repeats", type=int, default=3, help="timed steps per measurement (after one warm-up)")
     p.add_argument("--steps", type=checked_list(STEPS, "step"), default=STEPS,
                    help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
