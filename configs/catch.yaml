@@ -22,8 +22,8 @@ model:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {frame_size: 32, encoder_channels: [16, 16, 16, 16], encoder_downsample: [true, true, false, false],
                 channels: 64, cond_dim: 128,
-                # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 minus the last call, at sigma 0.002,
-                # which moves latents by < 0.1% (docs/catch.md): 2 calls of D per imagined step instead of 3
+                # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002, a
+                # near no-op (same open-loop error, tools/open_loop.py, docs/catch.md): 2 calls of D per step, not 3
                 sampling_steps: 2, sigma_min: 0.283}
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128}
   world_model_optim:
