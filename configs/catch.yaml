@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 120                 # under 30 min on 2 cores (docs/catch.md)
+  max_epochs: 120                 # ~45 min on the 2 cores of the later sessions (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
@@ -13,9 +13,9 @@ data:
   env: {size: 32}                 # Catch's 10x5 board drawn at 32x32 (4x cheaper to encode than 64x64)
   frame_shape: [32, 32, 3]
   phases:
-    world_model: {batch_size: 16, segment_length: 6, steps_per_epoch: 24, first_epoch_steps: 1200}
-    reward_end: {batch_size: 16, segment_length: 10, steps_per_epoch: 12, first_epoch_steps: 600, beyond_end: true}
-    actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 32, first_epoch_steps: 200}
+    world_model: {batch_size: 16, segment_length: 6, steps_per_epoch: 60, first_epoch_steps: 1500}
+    reward_end: {batch_size: 16, segment_length: 10, steps_per_epoch: 30, first_epoch_steps: 800, beyond_end: true}
+    actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 40, first_epoch_steps: 200}
 model:
   channels_last: true             # NHWC convs: ~11% faster on CPU
   dynamics:
@@ -31,7 +31,7 @@ model:
     reward_end: {lr: 3.0e-4, warmup_steps: 50, max_grad_norm: 100.0}
   actor_critic:
     lstm_dim: 128
-    horizon: 8
+    horizon: 10
     entropy_weight: 0.01
     optim: {lr: 1.0e-3, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:

@@ -22,7 +22,9 @@ def test_every_conv_weight_is_stored_channels_last() -> None:
     _, nhwc = agent_pair()
     weights = [p for p in nhwc.parameters() if p.dim() == 4]
     assert weights, "the agent has conv weights"
-    assert all(p.is_contiguous(memory_format=torch.channels_last) and not p.is_contiguous() for p in weights)
+    assert all(p.is_contiguous(memory_format=torch.channels_last) for p in weights)
+    # 1x1 kernels are contiguous in both layouts; 3x3 ones are NHWC only
+    assert all(not p.is_contiguous() for p in weights if p.shape[-1] > 1 and p.shape[1] > 1)
 
 
 def test_the_world_model_and_actor_critic_losses_match_nchw() -> None:
