@@ -1,4 +1,4 @@
-"""JEDI learns Catch (slow: about 11 minutes on 2 CPU cores): a shortened configs/catch.yaml run, as a user runs it."""
+"""JEDI learns Catch (slow: 11-22 minutes on 2 CPU cores): a shortened configs/catch.yaml run, as a user runs it."""
 
 from __future__ import annotations
 
@@ -21,6 +21,6 @@ def test_jedi_learns_catch_in_50_epochs(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     scores = json.loads((run / "scores.json").read_text())
     assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == 5400
-    # random play scores about -0.6 (one catch in five); 0.0 is one catch in two. The full 80-epoch config
-    # reached 0.92 with seed 1 (docs/catch.md); after 50 epochs the three seeds' training returns were 0.72, -0.11, -0.07
+    # random play scores about -0.6 (one catch in five); 0.0 is one catch in two. After 50 of the 120 epochs
+    # the three seeds' training returns were 0.50, 0.14, -0.11 (docs/catch.md)
     assert scores["mean_return"] >= 0.0
