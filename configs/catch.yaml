@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 120                 # ~45 min on the 2 cores of the later sessions (docs/catch.md)
+  max_epochs: 120                 # ~47 min on the 2 cores of the later sessions (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
