@@ -1,4 +1,4 @@
-"""`Agent(channels_last=True)`: NHWC conv weights, the same losses as NCHW, and state dicts that load either way."""
+"""`Agent(channels_last=True)`: NHWC conv weights, the same latents and R loss as NCHW, interchangeable state dicts."""
 
 from __future__ import annotations
 

@@ -65,11 +65,11 @@ def reward_accuracy(world_model: WorldModel, z: torch.Tensor, action: torch.Tens
     return float(hit[nonzero].float().mean()) if nonzero.any() else float("nan")
 
 
-def open_loop(world_model: WorldModel, seg: dict[str, torch.Tensor], num_steps: int, sigma_min: float) -> dict[str, Any]:
-    """Per-step latent error (fraction of variance) and reward accuracy of one schedule on the segments."""
+def open_loop(world_model: WorldModel, seg: dict[str, torch.Tensor], z: torch.Tensor, num_steps: int,
+              sigma_min: float) -> dict[str, Any]:
+    """Per-step latent error (fraction of variance) and reward accuracy of one schedule; z: the encoded segments."""
     dynamics = world_model.dynamics
     n = dynamics.num_conditioning
-    z = world_model.encode(seg["obs"])  # (B, L, *S)
     variance = z[:, n:].var().item()
     saved = dynamics.sampler
     dynamics.sampler = dataclasses.replace(saved, num_steps=num_steps, sigma_min=sigma_min)
@@ -84,8 +84,7 @@ def open_loop(world_model: WorldModel, seg: dict[str, torch.Tensor], num_steps: 
     z_hat = torch.stack(imagined, dim=1)  # (B, L, *S)
     error = ((z_hat[:, n:] - z[:, n:]) ** 2).flatten(2).mean(-1).mean(0) / variance  # (L - n,)
     return {"latent_error": [round(float(e), 4) for e in error],
-            "reward_accuracy_imagined": reward_accuracy(world_model, z_hat, seg["action"], seg["reward"], n),
-            "reward_accuracy_real": reward_accuracy(world_model, z, seg["action"], seg["reward"], n)}
+            "reward_accuracy_imagined": reward_accuracy(world_model, z_hat, seg["action"], seg["reward"], n)}
 
 
 def schedule(text: str) -> tuple[int, float]:
@@ -118,8 +117,12 @@ def main() -> int:
     sampler = world_model.dynamics.sampler
     schedules = a.schedules or [(sampler.num_steps, sampler.sigma_min)]
     seg = real_segments(a.run, checkpoint, a.segments, world_model.dynamics.num_conditioning + a.steps, a.seed)
+    n = world_model.dynamics.num_conditioning
     with torch.no_grad():
-        results = {f"{steps}:{sigma_min:g}": open_loop(world_model, seg, steps, sigma_min) for steps, sigma_min in schedules}
+        z = world_model.encode(seg["obs"])  # (B, L, *S), once for every schedule
+        real = reward_accuracy(world_model, z, seg["action"], seg["reward"], n)
+        results = {f"{steps}:{sigma_min:g}": open_loop(world_model, seg, z, steps, sigma_min) | {"reward_accuracy_real": real}
+                   for steps, sigma_min in schedules}
     if a.json:
         print(json.dumps(results, indent=2))
         return 0
