@@ -111,9 +111,9 @@ class Agent(L.LightningModule):
         self._logs.clear()
         self.log_dict(logs, on_step=False, on_epoch=True)
 
-    def collection_policy(self) -> AgentPolicy:
-        """The policy the collector runs in the real env (it adds its own epsilon)."""
-        return AgentPolicy(self.world_model, self.actor_critic.net, seed=random.randrange(2**63))
+    def collection_policy(self, seed: int) -> AgentPolicy:
+        """The policy the collector runs in the real env (it adds its own epsilon), seeded by the collector."""
+        return AgentPolicy(self.world_model, self.actor_critic.net, seed=seed)
 
     def evaluation_policy(self, seed: int) -> AgentPolicy:
         """The test-time policy: actions sampled from pi, seeded."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 
@@ -36,3 +38,12 @@ class AgentPolicy:
         logits, _, self.hx = self.net(z, self.hx)  # (n, A)
         actions = torch.multinomial(logits.softmax(-1), 1, generator=self.generator)[:, 0]  # (n,)
         return actions.cpu().numpy().astype(np.int64)
+
+    def state_dict(self) -> dict[str, Any]:
+        """The sampling generator's state and the per-env LSTM state (None before the first step)."""
+        return {"generator": self.generator.get_state(), "hx": None if self.hx is None else list(self.hx)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue exactly where `state_dict()` left off: the same next samples from the same recurrent state."""
+        self.generator.set_state(state["generator"])
+        self.hx = None if state["hx"] is None else (state["hx"][0].to(self.device), state["hx"][1].to(self.device))

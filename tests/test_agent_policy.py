@@ -1,5 +1,7 @@
 """The agent as a batched policy: valid actions, one recurrent state per env, reset on a new episode."""
 
+import io
+
 import numpy as np
 import torch
 
@@ -38,3 +40,25 @@ def test_the_recurrent_state_is_reset_only_for_new_episodes():
     pi.act(obs, np.array([True, False]))
     assert torch.equal(pi.hx[0][0], fresh[0])  # env 0 started over: same state as after its first frame
     assert not torch.equal(pi.hx[0][1], fresh[1])  # env 1 carried its state to a second step
+
+
+def test_a_policy_restored_from_its_state_dict_continues_with_the_same_actions():
+    obs, first = frames(4), np.ones(4, dtype=bool)
+    pi = policy(1)
+    for _ in range(3):
+        pi.act(obs, first)
+        first = np.zeros(4, dtype=bool)
+    state = torch.load(save(pi.state_dict()), weights_only=True)  # through a checkpoint file, weights_only
+    expected = np.concatenate([pi.act(obs, first) for _ in range(10)])
+    restored = policy(2)  # another seed and a fresh LSTM state until the state is loaded
+    restored.load_state_dict(state)
+    assert (np.concatenate([restored.act(obs, first) for _ in range(10)]) == expected).all()
+    fresh = policy(2)
+    assert (np.concatenate([fresh.act(obs, first) for _ in range(10)]) != expected).any()
+
+
+def save(state: dict) -> io.BytesIO:
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    buffer.seek(0)
+    return buffer

@@ -11,12 +11,16 @@ A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablatio
 optionally with `+channels_last`: the same models with `model.channels_last: true`.
 The imagined rollout is H = 15 steps of policy, 3 Euler steps of D and R, from a batch of 32 4-frame segments.
 
-Each variant runs in its own process so its peak memory is its own (peak RSS on CPU, peak CUDA allocation on a
-GPU). On CPU `peak_model_mem_mb` is the peak RSS minus the RSS after the imports (torch, Lightning, jedi) and before
-the models are built: what the models, optimizer states and steps add, like the CUDA figure. `peak_mem_fraction`
-(JEDI / pixel_diffusion) uses it; `peak_rss_fraction` uses the whole process. Models are built from the
-variant's YAML `model` sections with 18 actions, the count DIAMOND's parameter figures use. Times are the median
-of `--repeats` steps after one warm-up step; the data is random frames (replay sampling: tools/bench_replay.py).
+Each variant runs in its own process so its memory is its own. `peak_mem_mb` is the peak of live tensor memory
+from before the models are built to the last untimed step: CUDA's `max_memory_allocated` on a GPU, the same
+quantity from the profiler's allocation events on CPU (tools/tensor_memory.py); `peak_mem_fraction` (JEDI /
+pixel_diffusion) compares it, as the paper's GPU figure does. `peak_rss_mb` is the process's peak RSS and
+`peak_model_rss_mb` that minus the RSS after the imports (torch, Lightning, jedi), with their own fractions: RSS
+also counts what the allocator keeps after a free, so it grows with `--repeats`. Models are built from the
+variant's YAML `model` sections with 18 actions, the count DIAMOND's parameter figures use. Each step is called
+twice untimed (the imagined rollout once): the second update runs with its optimizer states and previous gradients
+live, as in training. Times are the median of `--repeats` further calls; the data is random frames (replay
+sampling: tools/bench_replay.py).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import statistics
 import subprocess
 import sys
 import time
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +45,7 @@ NUM_ACTIONS = 18
 BATCH = 32
 # DIAMOND's own code on one 2-core CPU here, torch 2.13, batch 32 (DESIGN.md §5); no actor-critic update figure.
 # Another day's machine: docs/benchmarks.md has DIAMOND's code and ours timed on one machine (ratio 0.98-1.02).
-DIAMOND_CPU = {"wm_update_s": 14.8, "reward_update_s": 16.5, "imagine_s": 75.0, "peak_mem_mb": 8.5 * 1024,
+DIAMOND_CPU = {"wm_update_s": 14.8, "reward_update_s": 16.5, "imagine_s": 75.0, "peak_rss_mb": 8.5 * 1024,
                "params": {"denoiser": 4.41e6, "reward_end": 5.90e6, "actor_critic": 3.24e6}}
 # The issue's targets on this CPU, JEDI against pixel_diffusion in one run: ratio name -> (bound, "min" or "max").
 TARGETS = {"imagine_speedup": (10.0, "min"), "wm_update_speedup": (4.0, "min"), "peak_mem_fraction": (0.40, "max")}
@@ -85,66 +89,71 @@ def random_batch(phase: str, length: int, frame: tuple[int, int, int], device: A
 def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[str, Any]:
     """Time the steps `only` of one variant in this process; returns its measurements."""
     import torch
-    import yaml
 
     from jedi.fit_command import set_cpu_threads
-    from jedi.imagination import imagine
+    from tensor_memory import TensorPeak
 
     cuda = torch.cuda.is_available()
     device = torch.device("cuda" if cuda else "cpu")
     set_cpu_threads()
-    configs = VARIANTS[variant.removesuffix(CHANNELS_LAST)]
-    phases = yaml.safe_load(BASE.read_text())["data"]["phases"]
     import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
-    agent = build_agent(configs, variant.endswith(CHANNELS_LAST)).to(device)
-    wm, ac = agent.world_model, agent.actor_critic
-    optims = wm.make_optimizers() | {"actor_critic": ac.make_optimizer()}
-    frame = (64, 64, 3)  # Atari frames
-
-    def update(phase: str, loss_fn: Any) -> Any:
-        def step() -> None:
-            optimizer, scheduler = optims[phase]
-            loss, _ = loss_fn()
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            scheduler.step()
-        return step
-
-    batches = {p: random_batch(p, phases[p]["segment_length"], frame, device) for p in phases}
-
-    def rollout() -> None:
-        with torch.no_grad():
-            imagine(wm, ac.net, batches["actor_critic"], ac.config.horizon)
-
-    steps = {
-        "wm_update_s": update("world_model", lambda: wm.dynamics_loss(batches["world_model"])),
-        "reward_update_s": update("reward_end", lambda: wm.reward_end_loss(batches["reward_end"])),
-        "imagine_s": rollout,
-        "actor_critic_update_s": update("actor_critic", lambda: ac.loss(batches["actor_critic"], wm)),
-    }
+    with TensorPeak(cuda) as tensors:  # from before the models exist to the last untimed call
+        agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
+        steps = {name: fn for name, fn in make_steps(agent, device).items() if name in only}
+        for name, fn in steps.items():
+            for _ in range(1 if name == "imagine_s" else 2):  # the 2nd update has optimizer states and gradients live
+                fn()
     out: dict[str, Any] = {}
     for name, fn in steps.items():
-        if name not in only:
-            continue
         times = []
-        for i in range(repeats + 1):
+        for _ in range(repeats):
             if cuda:
                 torch.cuda.synchronize()
             start = time.perf_counter()
             fn()
             if cuda:
                 torch.cuda.synchronize()
-            if i:  # the first call warms up
-                times.append(time.perf_counter() - start)
+            times.append(time.perf_counter() - start)
         out[name] = statistics.median(times)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    out["peak_mem_mb"] = torch.cuda.max_memory_allocated() / 2**20 if cuda else rss_mb
-    # what the models, optimizer states and steps added to the process: the CPU analogue of CUDA's allocation figure
-    out["peak_model_mem_mb"] = out["peak_mem_mb"] if cuda else rss_mb - import_rss_mb
+    out["peak_mem_mb"] = tensors.mb
+    out["peak_rss_mb"] = rss_mb
+    out["peak_model_rss_mb"] = rss_mb - import_rss_mb  # what the models, optimizer states and steps added to the RSS
     out["params"] = params(agent)
     out["device"] = torch.cuda.get_device_name() if cuda else f"cpu ({torch.get_num_threads()} threads)"
     return out
+
+
+def make_steps(agent: Any, device: Any) -> dict[str, Callable[[], None]]:
+    """One call of each measured step at batch 32 on random 64x64 frames: the three updates and the imagined rollout."""
+    import torch
+    import yaml
+
+    from jedi.imagination import imagine
+
+    wm, ac = agent.world_model, agent.actor_critic
+    optims = wm.make_optimizers() | {"actor_critic": ac.make_optimizer()}
+    phases = yaml.safe_load(BASE.read_text())["data"]["phases"]
+    batches = {p: random_batch(p, phases[p]["segment_length"], (64, 64, 3), device) for p in phases}  # Atari frames
+
+    def update(phase: str, loss_fn: Callable[[], Any]) -> Callable[[], None]:
+        def step() -> None:
+            optimizer, scheduler = optims[phase]
+            loss, _ = loss_fn()
+            optimizer.zero_grad(set_to_none=True)  # after the forward pass, as the Agent's training step does
+            loss.backward()
+            optimizer.step()
+            scheduler.step()
+        return step
+
+    def rollout() -> None:
+        with torch.no_grad():
+            imagine(wm, ac.net, batches["actor_critic"], ac.config.horizon)
+
+    return {"wm_update_s": update("world_model", lambda: wm.dynamics_loss(batches["world_model"])),
+            "reward_update_s": update("reward_end", lambda: wm.reward_end_loss(batches["reward_end"])),
+            "imagine_s": rollout,
+            "actor_critic_update_s": update("actor_critic", lambda: ac.loss(batches["actor_critic"], wm))}
 
 
 def params(agent: Any) -> dict[str, int]:
@@ -174,16 +183,16 @@ def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
         return out
     jedi, pixel = results["jedi"], results["pixel_diffusion"]
     out |= speedups(pixel, jedi)
-    out |= {"peak_mem_fraction": jedi["peak_model_mem_mb"] / pixel["peak_model_mem_mb"],
-            "peak_rss_fraction": jedi["peak_mem_mb"] / pixel["peak_mem_mb"]}
+    out |= {f"{key.removesuffix('_mb')}_fraction": jedi[key] / pixel[key]
+            for key in ("peak_mem_mb", "peak_model_rss_mb", "peak_rss_mb")}
     return out | {f"pixel_vs_diamond_{k}": DIAMOND_CPU[k] / pixel[k] for k in STEPS if k in pixel and k in DIAMOND_CPU}
 
 
 def table(results: dict[str, dict[str, Any]]) -> str:
     """The measurements side by side, with DIAMOND's CPU figures and each variant's speed-up over them."""
     rows = [("wm_update_s", "D(+E) update, s"), ("reward_update_s", "R(+E) update, s"), ("imagine_s", "imagined rollout, s"),
-            ("actor_critic_update_s", "actor-critic update, s"), ("peak_mem_mb", "peak memory, MB"),
-            ("peak_model_mem_mb", "  of it models + steps, MB")]
+            ("actor_critic_update_s", "actor-critic update, s"), ("peak_mem_mb", "peak tensor memory, MB"),
+            ("peak_rss_mb", "peak RSS, MB"), ("peak_model_rss_mb", "  of it models + steps, MB")]
     names = [*results, "DIAMOND (§5, CPU)"]
     columns = {**results, "DIAMOND (§5, CPU)": DIAMOND_CPU}
     width = max(20, *(len(n) + 2 for n in names))
@@ -226,7 +235,7 @@ def main() -> int:
     p.add_argument("--variants", type=checked_list(CHOICES, "variant"), default=["jedi", "pixel_diffusion"],
                    help=f"comma-separated, of: {', '.join(VARIANTS)}, each optionally with {CHANNELS_LAST} "
                         "(default: jedi,pixel_diffusion)")
-    p.add_argument("--repeats", type=int, default=3, help="timed steps per measurement (after one warm-up)")
+    p.add_argument("--repeats", type=int, default=3, help="timed calls per step (after the untimed ones)")
     p.add_argument("--steps", type=checked_list(STEPS, "step"), default=STEPS,
                    help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -20,8 +20,10 @@ class EnvCollector(L.Callback):
 
     First epoch: random actions for at least `first_epoch_min_steps` steps, continuing up to
     `first_epoch_max_steps` until `first_epoch_min_rewards` non-zero rewards were seen. Every later epoch:
-    `steps_per_epoch` steps with the module's policy (`pl_module.collection_policy()`, else random) and
-    epsilon-random actions. Never beyond `budget` env steps in total, resumed runs included.
+    `steps_per_epoch` steps with the module's policy (`pl_module.collection_policy(seed)`, else random) and
+    epsilon-random actions. Never beyond `budget` env steps in total, resumed runs included. A module policy with
+    `state_dict()` (the agent's: its LSTM state and sampler) is checkpointed with the collector, so a resumed run
+    acts as the uninterrupted one would.
     """
 
     def __init__(
@@ -48,6 +50,8 @@ class EnvCollector(L.Callback):
         self.seed = seed
         self.env = None
         self._module_policy: Policy | None = None
+        self._policy_seed: int | None = None  # drawn from `rng` when the module policy is first made
+        self._pending_policy_state: dict[str, Any] | None = None  # from a checkpoint, for the policy not yet made
         self._obs: np.ndarray | None = None  # current observation of the open episode; None: reset first
         self._episode_return = 0.0
         self._episode_length = 0
@@ -68,12 +72,17 @@ class EnvCollector(L.Callback):
             self.env = None
 
     def _policy(self, pl_module: L.LightningModule, random: bool) -> Policy:
-        """The module's collection policy (asked for once: it keeps its recurrent state), or random actions."""
+        """The module's collection policy (made once: it keeps its recurrent state), or random actions."""
         make = getattr(pl_module, "collection_policy", None)
         if random or make is None:
             return RandomPolicy(self.env.action_space.n, seed=int(self.rng.integers(2**63)))
         if self._module_policy is None:
-            self._module_policy = make()
+            if self._policy_seed is None:
+                self._policy_seed = int(self.rng.integers(2**63))
+            self._module_policy = make(self._policy_seed)
+            if self._pending_policy_state is not None:
+                self._module_policy.load_state_dict(self._pending_policy_state)
+                self._pending_policy_state = None
         return self._module_policy
 
     def on_train_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
@@ -142,8 +151,10 @@ class EnvCollector(L.Callback):
         return steps
 
     def state_dict(self) -> dict[str, Any]:
-        """Env-step count, episodes, RNG, and the open episode: its totals, observation and the env's snapshot."""
+        """Env-step count, episodes, RNG, the module policy's seed and state, and the open episode (totals, obs, env)."""
+        policy_state = getattr(self._module_policy, "state_dict", None)
         state = {"env_steps": self.env_steps, "episodes": self.episodes, "rng": self.rng.bit_generator.state,
+                 "policy_seed": self._policy_seed, "policy": policy_state() if policy_state else self._pending_policy_state,
                  "open_episode": None}
         if self._obs is not None:
             state["open_episode"] = {"return": self._episode_return, "length": self._episode_length,
@@ -155,6 +166,8 @@ class EnvCollector(L.Callback):
         self.env_steps = int(state["env_steps"])
         self.episodes = int(state["episodes"])
         self.rng.bit_generator.state = state["rng"]
+        self._policy_seed, self._pending_policy_state = state.get("policy_seed"), state.get("policy")
+        self._module_policy = None
         self._obs = None
         episode = state["open_episode"]
         if episode is not None:

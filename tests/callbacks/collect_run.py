@@ -1,7 +1,7 @@
 """A tiny real Lightning run on Catch: EnvCollector + OnlineReplayDataModule + a probe module.
 
-Used in-process by the tests and as a subprocess (`python collect_run.py ROOT MAX_EPOCHS [--resume] [--kill-at E]`)
-for the kill-and-resume test.
+Used in-process by the tests and as a subprocess
+(`python collect_run.py ROOT MAX_EPOCHS [--resume] [--kill-at E] [--stateful-policy]`) for the kill-and-resume test.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import signal
 from collections import Counter
 
 import lightning as L
+import numpy as np
 import torch
 
 from jedi.callbacks import EnvCollector
@@ -38,6 +39,31 @@ class Probe(L.LightningModule):
         return torch.optim.SGD(self.parameters(), lr=0.0)
 
 
+class CountingPolicy:
+    """A Catch policy whose actions depend on its seed and on every step it took before (a stand-in for an LSTM)."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.steps = 0
+
+    def act(self, obs: np.ndarray, first: np.ndarray) -> np.ndarray:
+        self.steps += 1
+        return (self.rng.integers(0, 3, size=len(obs)) + self.steps // 7) % 3
+
+    def state_dict(self) -> dict:
+        return {"rng": self.rng.bit_generator.state, "steps": self.steps}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.rng.bit_generator.state, self.steps = state["rng"], state["steps"]
+
+
+class PolicyProbe(Probe):
+    """The probe with a collection policy that keeps state across epochs, as the agent's does."""
+
+    def collection_policy(self, seed: int) -> CountingPolicy:
+        return CountingPolicy(seed)
+
+
 class KillAt(L.Callback):
     """SIGKILL this process at the start of an epoch (after the previous epoch's checkpoint was written)."""
 
@@ -49,7 +75,8 @@ class KillAt(L.Callback):
             os.kill(os.getpid(), signal.SIGKILL)
 
 
-def build(root: str, max_epochs: int, kill_at: int | None = None) -> tuple[L.Trainer, Probe, OnlineReplayDataModule]:
+def build(root: str, max_epochs: int, kill_at: int | None = None,
+          stateful_policy: bool = False) -> tuple[L.Trainer, Probe, OnlineReplayDataModule]:
     """Trainer, module and datamodule of the probe run in `root`."""
     phases = {"world_model": Phase(batch_size=4, segment_length=6, steps_per_epoch=2, first_epoch_steps=3),
               "reward_end": Phase(batch_size=4, segment_length=19, steps_per_epoch=2, first_epoch_steps=3, beyond_end=True)}
@@ -62,7 +89,8 @@ def build(root: str, max_epochs: int, kill_at: int | None = None) -> tuple[L.Tra
     trainer = L.Trainer(default_root_dir=root, max_epochs=max_epochs, callbacks=callbacks, logger=False,
                         enable_progress_bar=False, enable_model_summary=False, accelerator="cpu",
                         reload_dataloaders_every_n_epochs=1, plugins=[AtomicCheckpointIO()])
-    return trainer, Probe(), OnlineReplayDataModule(phases=phases, seed=5)
+    module = PolicyProbe() if stateful_policy else Probe()
+    return trainer, module, OnlineReplayDataModule(phases=phases, seed=5)
 
 
 if __name__ == "__main__":
@@ -71,7 +99,8 @@ if __name__ == "__main__":
     p.add_argument("max_epochs", type=int)
     p.add_argument("--resume", action="store_true")
     p.add_argument("--kill-at", type=int)
+    p.add_argument("--stateful-policy", action="store_true")
     a = p.parse_args()
-    trainer, module, dm = build(a.root, a.max_epochs, a.kill_at)
+    trainer, module, dm = build(a.root, a.max_epochs, a.kill_at, a.stateful_policy)
     trainer.fit(module, datamodule=dm, ckpt_path="last" if a.resume else None)
     print(f"env_steps={trainer.callbacks[0].env_steps} replay_steps={dm.replay.n_steps}")

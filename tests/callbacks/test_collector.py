@@ -52,15 +52,17 @@ def run_script(root: Path, max_epochs: int, *args: str) -> subprocess.CompletedP
                           text=True, timeout=300, cwd=SCRIPT.parents[2])
 
 
-def test_kill_and_resume_keeps_the_exact_budget(tmp_path):
+@pytest.mark.parametrize("policy", [[], ["--stateful-policy"]], ids=["random", "stateful_policy"])
+def test_kill_and_resume_keeps_the_exact_budget(tmp_path, policy):
+    """With a module policy, it acted in epoch 1 and its seed and state must survive the kill to act the same in 2."""
     uninterrupted = tmp_path / "uninterrupted"
-    assert run_script(uninterrupted, 6).returncode == 0
+    assert run_script(uninterrupted, 6, *policy).returncode == 0
     killed = tmp_path / "killed"
-    r = run_script(killed, 6, "--kill-at", "2")
+    r = run_script(killed, 6, "--kill-at", "2", *policy)
     assert r.returncode == -9  # SIGKILL at the start of epoch 2: epochs 0 and 1 were checkpointed
     before = load_checkpoint_file(killed / "checkpoints" / "last.ckpt")
     assert before["epoch"] == 1
-    r = run_script(killed, 6, "--resume")
+    r = run_script(killed, 6, "--resume", *policy)
     assert r.returncode == 0, r.stderr
     assert "env_steps=130 replay_steps=130" in r.stdout
     assert collected_per_epoch(killed) == collected_per_epoch(uninterrupted) == [80, 100, 120, 130, 130, 130]
