@@ -11,16 +11,16 @@ A variant is `jedi` (configs/jedi.yaml) or the name of a file in configs/ablatio
 optionally with `+channels_last`: the same models with `model.channels_last: true`.
 The imagined rollout is H = 15 steps of policy, 3 Euler steps of D and R, from a batch of 32 4-frame segments.
 
-Each variant runs in its own process so its memory is its own. `peak_mem_mb` is the peak of live tensor memory
-from before the models are built to the last untimed step: CUDA's `max_memory_allocated` on a GPU, the same
-quantity from the profiler's allocation events on CPU (tools/tensor_memory.py); `peak_mem_fraction` (JEDI /
-pixel_diffusion) compares it, as the paper's GPU figure does. `peak_rss_mb` is the process's peak RSS and
-`peak_model_rss_mb` that minus the RSS after the imports (torch, Lightning, jedi), with their own fractions: RSS
-also counts what the allocator keeps after a free, so it grows with `--repeats`. Models are built from the
-variant's YAML `model` sections with 18 actions, the count DIAMOND's parameter figures use. Each step is called
-twice untimed (the imagined rollout once): the second update runs with its optimizer states and previous gradients
-live, as in training. Times are the median of `--repeats` further calls; the data is random frames (replay
-sampling: tools/bench_replay.py).
+Each variant runs in two processes of its own, so its memory is its own. The first times the steps (median of
+`--repeats` calls after one warm-up call) and records `peak_rss_mb`, the process's peak RSS, and
+`peak_model_rss_mb`, that minus the RSS after the imports (torch, Lightning, jedi). The second measures
+`peak_mem_mb`, the peak of live tensor memory from before the models are built through one call of each step,
+with every parameter's gradient and every optimizer's state already allocated as in any update after the first:
+CUDA's `max_memory_allocated` on a GPU, the same quantity from the profiler's allocation events on CPU
+(tools/tensor_memory.py). `peak_mem_fraction` (JEDI / pixel_diffusion) compares it, as the paper's GPU figure
+does; the RSS fractions also count what the allocator keeps after a free, which grows with `--repeats`. Models
+are built from the variant's YAML `model` sections with 18 actions, the count DIAMOND's parameter figures use;
+the data is random frames (replay sampling: tools/bench_replay.py).
 """
 
 from __future__ import annotations
@@ -87,36 +87,33 @@ def random_batch(phase: str, length: int, frame: tuple[int, int, int], device: A
 
 
 def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[str, Any]:
-    """Time the steps `only` of one variant in this process; returns its measurements."""
+    """Time the steps `only` of one variant in this process (one warm-up call each), with the peak RSS."""
     import torch
 
     from jedi.fit_command import set_cpu_threads
-    from tensor_memory import TensorPeak
 
     cuda = torch.cuda.is_available()
     device = torch.device("cuda" if cuda else "cpu")
     set_cpu_threads()
     import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
-    with TensorPeak(cuda) as tensors:  # from before the models exist to the last untimed call
-        agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
-        steps = {name: fn for name, fn in make_steps(agent, device).items() if name in only}
-        for name, fn in steps.items():
-            for _ in range(1 if name == "imagine_s" else 2):  # the 2nd update has optimizer states and gradients live
-                fn()
+    agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
+    optims = agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
     out: dict[str, Any] = {}
-    for name, fn in steps.items():
+    for name, fn in make_steps(agent, optims, device).items():
+        if name not in only:
+            continue
         times = []
-        for _ in range(repeats):
+        for i in range(repeats + 1):
             if cuda:
                 torch.cuda.synchronize()
             start = time.perf_counter()
             fn()
             if cuda:
                 torch.cuda.synchronize()
-            times.append(time.perf_counter() - start)
+            if i:  # the first call warms up
+                times.append(time.perf_counter() - start)
         out[name] = statistics.median(times)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    out["peak_mem_mb"] = tensors.mb
     out["peak_rss_mb"] = rss_mb
     out["peak_model_rss_mb"] = rss_mb - import_rss_mb  # what the models, optimizer states and steps added to the RSS
     out["params"] = params(agent)
@@ -124,7 +121,37 @@ def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[s
     return out
 
 
-def make_steps(agent: Any, device: Any) -> dict[str, Callable[[], None]]:
+def measure_tensor_memory(variant: str, only: Collection[str] = STEPS) -> dict[str, float]:
+    """Peak live tensor memory of one variant: building it and one call of each step `only`, in training's steady state."""
+    import torch
+    from tensor_memory import TensorPeak
+
+    from jedi.fit_command import set_cpu_threads
+
+    cuda = torch.cuda.is_available()
+    device = torch.device("cuda" if cuda else "cpu")
+    set_cpu_threads()
+    with TensorPeak(cuda) as tensors:  # from before the models exist
+        agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
+        optims = agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
+        prime(agent, optims)
+        for name, fn in make_steps(agent, optims, device).items():
+            if name in only:
+                fn()
+    return {"peak_mem_mb": tensors.mb}
+
+
+def prime(agent: Any, optims: dict[str, Any]) -> None:
+    """Give every parameter a (zero) gradient and every optimizer its state, as they are live in any later update."""
+    import torch
+
+    for p in agent.parameters():
+        p.grad = torch.zeros_like(p)
+    for optimizer, _ in optims.values():
+        optimizer.step()
+
+
+def make_steps(agent: Any, optims: dict[str, Any], device: Any) -> dict[str, Callable[[], None]]:
     """One call of each measured step at batch 32 on random 64x64 frames: the three updates and the imagined rollout."""
     import torch
     import yaml
@@ -132,7 +159,6 @@ def make_steps(agent: Any, device: Any) -> dict[str, Callable[[], None]]:
     from jedi.imagination import imagine
 
     wm, ac = agent.world_model, agent.actor_critic
-    optims = wm.make_optimizers() | {"actor_critic": ac.make_optimizer()}
     phases = yaml.safe_load(BASE.read_text())["data"]["phases"]
     batches = {p: random_batch(p, phases[p]["segment_length"], (64, 64, 3), device) for p in phases}  # Atari frames
 
@@ -235,24 +261,27 @@ def main() -> int:
     p.add_argument("--variants", type=checked_list(CHOICES, "variant"), default=["jedi", "pixel_diffusion"],
                    help=f"comma-separated, of: {', '.join(VARIANTS)}, each optionally with {CHANNELS_LAST} "
                         "(default: jedi,pixel_diffusion)")
-    p.add_argument("--repeats", type=int, default=3, help="timed calls per step (after the untimed ones)")
+    p.add_argument("--repeats", type=int, default=3, help="timed calls per step (after one warm-up call)")
     p.add_argument("--steps", type=checked_list(STEPS, "step"), default=STEPS,
                    help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one variant in this process
+    p.add_argument("--tensor-memory", action="store_true", help=argparse.SUPPRESS)  # internal: the worker's memory pass
     a = p.parse_args()
     if a.worker:
-        print(json.dumps(measure(a.worker, a.repeats, a.steps)))
+        out = measure_tensor_memory(a.worker, a.steps) if a.tensor_memory else measure(a.worker, a.repeats, a.steps)
+        print(json.dumps(out))
         return 0
     results = {}
     for variant in a.variants:
-        done = subprocess.run([sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats),
-                               "--steps", ",".join(a.steps)],
-                              capture_output=True, text=True, cwd=ROOT)
-        if done.returncode:
-            print(f"bench: variant {variant} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
-            return 1
-        results[variant] = json.loads(done.stdout.strip().splitlines()[-1])
+        results[variant] = {}
+        for extra in ([], ["--tensor-memory"]):  # timings and RSS, then the tensor peak under the profiler
+            done = subprocess.run([sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats),
+                                   "--steps", ",".join(a.steps), *extra], capture_output=True, text=True, cwd=ROOT)
+            if done.returncode:
+                print(f"bench: variant {variant} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
+                return 1
+            results[variant] |= json.loads(done.stdout.strip().splitlines()[-1])
     print(json.dumps(results | {"ratios": ratios(results)}, indent=2) if a.json else table(results))
     return 0
 
