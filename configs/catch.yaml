@@ -40,6 +40,7 @@ collector:
   first_epoch_min_steps: 500
   first_epoch_max_steps: 500
   first_epoch_min_rewards: 10
+  epsilon: 0.2                    # DIAMOND's 0.01 left R blind to catches the policy never made (docs/catch.md)
 evaluation:
   episodes: 100
   num_envs: 10

@@ -77,6 +77,7 @@ def final_reward_probability(agent: Agent, frames: np.ndarray, actions: np.ndarr
 def probe(run: Path, episodes: int) -> dict[str, Any]:
     """Per-column test return and R's catch probabilities of the run's last checkpoint."""
     torch.set_num_threads(2)
+    torch.manual_seed(0)  # D's imagined samples
     agent = Agent.load_from_checkpoint(run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True).eval()
     size = int((yaml.safe_load((run / "config.yaml").read_text())["data"].get("env") or {}).get("size", SIZE))
     results = run_episodes(agent.evaluation_policy(0), "Catch", episodes=episodes, num_envs=10, seed=0, size=size)
