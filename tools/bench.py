@@ -90,14 +90,9 @@ def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[s
     """Time the steps `only` of one variant in this process (one warm-up call each), with the peak RSS."""
     import torch
 
-    from jedi.fit_command import set_cpu_threads
-
-    cuda = torch.cuda.is_available()
-    device = torch.device("cuda" if cuda else "cpu")
-    set_cpu_threads()
+    cuda, device = select_device()
     import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
-    agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
-    optims = agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
+    agent, optims = build_with_optimizers(variant, device)
     out: dict[str, Any] = {}
     for name, fn in make_steps(agent, optims, device).items():
         if name not in only:
@@ -123,22 +118,33 @@ def measure(variant: str, repeats: int, only: Collection[str] = STEPS) -> dict[s
 
 def measure_tensor_memory(variant: str, only: Collection[str] = STEPS) -> dict[str, float]:
     """Peak live tensor memory of one variant: building it and one call of each step `only`, in training's steady state."""
-    import torch
     from tensor_memory import TensorPeak
 
-    from jedi.fit_command import set_cpu_threads
-
-    cuda = torch.cuda.is_available()
-    device = torch.device("cuda" if cuda else "cpu")
-    set_cpu_threads()
+    cuda, device = select_device()
     with TensorPeak(cuda) as tensors:  # from before the models exist
-        agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
-        optims = agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
+        agent, optims = build_with_optimizers(variant, device)
         prime(agent, optims)
         for name, fn in make_steps(agent, optims, device).items():
             if name in only:
                 fn()
     return {"peak_mem_mb": tensors.mb}
+
+
+def select_device() -> tuple[bool, Any]:
+    """(CUDA present, the device to measure on), with CPU threads set as `jedi fit` sets them."""
+    import torch
+
+    from jedi.fit_command import set_cpu_threads
+
+    set_cpu_threads()
+    cuda = torch.cuda.is_available()
+    return cuda, torch.device("cuda" if cuda else "cpu")
+
+
+def build_with_optimizers(variant: str, device: Any) -> tuple[Any, dict[str, Any]]:
+    """The variant's agent on `device` and its optimizers (with schedulers) per phase."""
+    agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
+    return agent, agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
 
 
 def prime(agent: Any, optims: dict[str, Any]) -> None:

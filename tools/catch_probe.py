@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 import yaml
+from open_loop import imagine_open_loop
 
 from jedi.agent import Agent
 from jedi.envs import make_env
@@ -64,13 +65,7 @@ def final_reward_probability(agent: Agent, frames: np.ndarray, actions: np.ndarr
         logits, _, _ = reward_end(latents[:, :-1], a, latents[:, 1:] if reward_end.pair else None)  # (1, STEPS, 3)
         return float(logits[0, -1].softmax(-1)[2])
 
-    n = dynamics.num_conditioning
-    imagined = []
-    for _ in range(IMAGINED_SAMPLES):
-        latents = list(z[:, :n].unbind(1))
-        for t in range(n - 1, STEPS):
-            latents.append(dynamics.imagine_step(torch.stack(latents[-n:], 1), a[:, t - n + 1:t + 1]))  # (1, *S)
-        imagined.append(p_catch(torch.stack(latents, 1)))
+    imagined = [p_catch(imagine_open_loop(dynamics, z, a)) for _ in range(IMAGINED_SAMPLES)]
     return p_catch(z), float(np.mean(imagined))
 
 

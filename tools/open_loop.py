@@ -65,6 +65,16 @@ def reward_accuracy(world_model: WorldModel, z: torch.Tensor, action: torch.Tens
     return float(hit[nonzero].float().mean()) if nonzero.any() else float("nan")
 
 
+def imagine_open_loop(dynamics: Any, z: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """z (B, L, *S) with steps num_conditioning.. replaced by D's samples, conditioned on the real actions (B, L)."""
+    n = dynamics.num_conditioning
+    imagined = [z[:, t] for t in range(n)]
+    for t in range(n, z.shape[1]):
+        history = torch.stack(imagined[-n:], dim=1)  # (B, n, *S)
+        imagined.append(dynamics.imagine_step(history, action[:, t - n:t]))  # (B, *S)
+    return torch.stack(imagined, dim=1)  # (B, L, *S)
+
+
 def open_loop(world_model: WorldModel, seg: dict[str, torch.Tensor], z: torch.Tensor, num_steps: int,
               sigma_min: float) -> dict[str, Any]:
     """Per-step latent error (fraction of variance) and reward accuracy of one schedule; z: the encoded segments."""
@@ -75,13 +85,9 @@ def open_loop(world_model: WorldModel, seg: dict[str, torch.Tensor], z: torch.Te
     dynamics.sampler = dataclasses.replace(saved, num_steps=num_steps, sigma_min=sigma_min)
     try:
         torch.manual_seed(0)
-        imagined = [z[:, t] for t in range(n)]
-        for t in range(n, z.shape[1]):
-            history = torch.stack(imagined[-n:], dim=1)  # (B, n, *S)
-            imagined.append(dynamics.imagine_step(history, seg["action"][:, t - n:t]))  # (B, *S)
+        z_hat = imagine_open_loop(dynamics, z, seg["action"])  # (B, L, *S)
     finally:
         dynamics.sampler = saved
-    z_hat = torch.stack(imagined, dim=1)  # (B, L, *S)
     error = ((z_hat[:, n:] - z[:, n:]) ** 2).flatten(2).mean(-1).mean(0) / variance  # (L - n,)
     return {"latent_error": [round(float(e), 4) for e in error],
             "reward_accuracy_imagined": reward_accuracy(world_model, z_hat, seg["action"], seg["reward"], n)}
