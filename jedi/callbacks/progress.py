@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import defaultdict
+from typing import Any
 
 import lightning as L
 
@@ -22,6 +24,17 @@ def format_duration(seconds: float) -> str:
     return f"{seconds}s"
 
 
+def projected_epoch_s(update_s: dict[str, float], updates: dict[str, int], later_updates: dict[str, int],
+                      other_s: float) -> float:
+    """An epoch's seconds with `later_updates` per phase, from one epoch's time and count of updates per phase.
+
+    Each phase's mean update time times its later count, plus the epoch's time outside updates (`other_s`:
+    collection, checkpoint). After the first epoch, whose update counts are DIAMOND's longer ones, this is the
+    only estimate of the later epochs' length.
+    """
+    return other_s + sum(update_s[name] / updates[name] * later_updates.get(name, 0) for name in update_s if updates[name])
+
+
 class ProgressLine(L.Callback):
     """Prints `epoch 12/1000 | env 11,100/100,000 | return 3.0 | D 0.12 R 0.31 AC -0.02 | 41.2s/epoch | ETA 11h17m`."""
 
@@ -29,10 +42,26 @@ class ProgressLine(L.Callback):
         self.every_n_epochs = every_n_epochs
         self._start = 0.0
         self._durations: list[float] = []
+        self._batch_start = 0.0
+        self._update_s: dict[str, float] = defaultdict(float)  # this epoch's seconds per phase
+        self._updates: dict[str, int] = defaultdict(int)  # this epoch's updates per phase
 
     def on_train_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         """Start the epoch's clock (collection included)."""
         self._start = time.perf_counter()
+        self._update_s.clear()
+        self._updates.clear()
+
+    def on_train_batch_start(self, trainer: L.Trainer, pl_module: L.LightningModule, batch: Any, batch_idx: int) -> None:
+        """Start the update's clock."""
+        self._batch_start = time.perf_counter()
+
+    def on_train_batch_end(self, trainer: L.Trainer, pl_module: L.LightningModule, outputs: Any, batch: Any,
+                           batch_idx: int) -> None:
+        """Add the update's time to its phase's."""
+        phase = batch.get("phase", "") if isinstance(batch, dict) else ""
+        self._update_s[phase] += time.perf_counter() - self._batch_start
+        self._updates[phase] += 1
 
     def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         """Print the epoch's line."""
@@ -56,8 +85,21 @@ class ProgressLine(L.Callback):
         losses = " ".join(f"{name} {m[key]:.3f}" for name, key in LOSSES if key in m)
         if losses:
             parts.append(losses)
-        recent = self._durations[1:][-10:] or self._durations  # the long first epoch would skew the mean
-        per_epoch = sum(recent) / len(recent)
         parts.append(f"{elapsed:.1f}s/epoch")
-        parts.append(f"ETA {format_duration(per_epoch * max(0, trainer.max_epochs - epoch))}")
+        parts.append(f"ETA {format_duration(self.per_epoch_s(trainer, elapsed) * max(0, trainer.max_epochs - epoch))}")
         return " | ".join(parts)
+
+    def per_epoch_s(self, trainer: L.Trainer, elapsed: float) -> float:
+        """The expected length of the epochs to come: the mean of the last 10 after the run's first epoch.
+
+        Right after the run's first epoch, whose update counts are longer, it is projected per phase to the
+        later epochs' counts (the datamodule's `phases`); the first epoch alone overstates it 14x on Catch.
+        """
+        recent = self._durations[1:][-10:]
+        if recent:
+            return sum(recent) / len(recent)
+        phases = getattr(trainer.datamodule, "phases", None)
+        if trainer.current_epoch != 0 or not phases or not self._updates.keys() <= phases.keys():
+            return elapsed
+        later = {name: p.steps_per_epoch for name, p in phases.items()}
+        return projected_epoch_s(self._update_s, self._updates, later, elapsed - sum(self._update_s.values()))
