@@ -24,7 +24,10 @@ model:
                 channels: 64, cond_dim: 128,
                 # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002, a
                 # near no-op (same open-loop error, tools/open_loop.py, docs/catch.md): 2 calls of D per step, not 3
-                sampling_steps: 2, sigma_min: 0.283}
+                sampling_steps: 2, sigma_min: 0.283,
+                # the offset noise scaled by sigma and no offset in the preconditioning: not DIAMOND's form (the
+                # default), but the one this config's runs were measured with (docs/catch.md)
+                offset_by_sigma: true}
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128}
   world_model_optim:
     dynamics: {lr: 3.0e-4, warmup_steps: 100, max_grad_norm: 1.0}

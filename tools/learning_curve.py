@@ -2,7 +2,7 @@
 
     python tools/learning_curve.py runs/catch-s1 runs/catch-s2 runs/catch-s3 [--every 10] [--png curves.png] [--json]
 
-The training return is the mean return of the episodes that ended during each epoch's collection (epsilon 0.01),
+The training return is the mean return of the episodes that ended during each epoch's collection (with the collector's epsilon),
 smoothed over `--smooth` epochs; the final evaluation (`scores.json`) is printed beside each run.
 """
 

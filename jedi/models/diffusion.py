@@ -50,13 +50,20 @@ class EDMPrecond:
 
 @dataclass(frozen=True)
 class TrainingNoise:
-    """Training sigma: log sigma ~ N(p_mean, p_std^2) clipped to [sigma_min, sigma_max]; per-channel offset noise."""
+    """Training sigma: log sigma ~ N(p_mean, p_std^2) clipped to [sigma_min, sigma_max]; per-channel offset noise.
+
+    DIAMOND's offset noise: x_sigma = x0 + offset_noise * per-channel eps + sigma * eps, preconditioned at the
+    total noise level sqrt(sigma^2 + offset_noise^2) (`total_sigma`), in training and in sampling alike.
+    `offset_by_sigma` is this project's earlier form, not DIAMOND's: the offset scaled by sigma and the
+    preconditioning at sigma (configs/catch.yaml's runs were measured with it, docs/catch.md).
+    """
 
     p_mean: float = -0.4
     p_std: float = 1.2
     sigma_min: float = 2e-3
     sigma_max: float = 20.0
     offset_noise: float = 0.3
+    offset_by_sigma: bool = False
 
     def sample_sigma(self, n: int, device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> torch.Tensor:
         """(n,) training noise levels."""
@@ -64,10 +71,15 @@ class TrainingNoise:
         return log_sigma.exp().clamp(self.sigma_min, self.sigma_max)
 
     def add_noise(self, x0: torch.Tensor, sigma: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """x_sigma = x0 + sigma * (eps + offset_noise * per-channel eps); x0: (B, C, H, W), sigma: (B,)."""
+        """x_sigma = x0 + offset_noise * per-channel eps + sigma * eps; x0: (B, C, H, W), sigma: (B,)."""
         eps = torch.randn(x0.shape, device=x0.device, generator=generator)  # (B, C, H, W)
-        offset = torch.randn((*x0.shape[:2], 1, 1), device=x0.device, generator=generator)  # (B, C, 1, 1)
-        return x0 + sigma.view(-1, 1, 1, 1) * (eps + self.offset_noise * offset)
+        offset = self.offset_noise * torch.randn((*x0.shape[:2], 1, 1), device=x0.device, generator=generator)  # (B, C, 1, 1)
+        s = sigma.view(-1, 1, 1, 1)
+        return x0 + s * (eps + offset) if self.offset_by_sigma else x0 + offset + s * eps
+
+    def total_sigma(self, sigma: torch.Tensor) -> torch.Tensor:
+        """The noise level the preconditioning sees: sqrt(sigma^2 + offset_noise^2) (sigma with offset_by_sigma)."""
+        return sigma if self.offset_by_sigma else (sigma**2 + self.offset_noise**2).sqrt()
 
 
 def karras_sigmas(num_steps: int, sigma_min: float = 2e-3, sigma_max: float = 5.0, rho: float = 7.0) -> torch.Tensor:

@@ -69,6 +69,29 @@ def test_offset_noise_is_shared_across_a_channel():
     assert x.var().item() == pytest.approx(1 + 0.09, rel=0.05)
 
 
+def test_offset_noise_is_diamonds_a_fixed_std_per_channel_not_scaled_by_sigma():
+    x0 = torch.zeros(4000, 2, 8, 8)
+    sigma = torch.full((4000,), 0.01)
+    diamond = TrainingNoise(offset_noise=0.3).add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
+    assert diamond.mean(dim=(2, 3)).var().item() == pytest.approx(0.09, rel=0.1)  # x + 0.3 eps_c + sigma eps
+    scaled = TrainingNoise(offset_noise=0.3, offset_by_sigma=True).add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
+    assert scaled.mean(dim=(2, 3)).var().item() == pytest.approx(0.01**2 * (0.09 + 1 / 64), rel=0.1)  # x + sigma (eps + 0.3 eps_c)
+
+
+@pytest.mark.parametrize("sigma", [0.01, 0.5, 3.0])
+def test_the_f_target_has_unit_variance_at_the_total_noise_level(sigma):
+    # EDM's preconditioning makes F's target unit-variance when computed at the noise's actual std, here
+    # sqrt(sigma^2 + 0.3^2) (DIAMOND); computed at sigma alone, the target's variance at sigma 0.01 would be ~900
+    noise, pre = TrainingNoise(offset_noise=0.3), EDMPrecond(sigma_data=1.0)
+    g = torch.Generator().manual_seed(0)
+    x0 = torch.randn(4000, 2, 8, 8, generator=g)  # std sigma_data
+    s = torch.full((4000,), sigma)
+    x_sigma = noise.add_noise(x0, s, generator=g)
+    total = noise.total_sigma(s)  # (4000,)
+    torch.testing.assert_close(total, (s**2 + 0.09).sqrt())
+    assert pre.target(x0, x_sigma, total.view(-1, 1, 1, 1)).var().item() == pytest.approx(1.0, rel=0.05)
+
+
 def test_karras_schedule():
     s = karras_sigmas(3, 2e-3, 5.0, 7.0)
     assert s.shape == (4,) and s[-1] == 0

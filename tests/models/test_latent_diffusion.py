@@ -42,6 +42,17 @@ def test_the_encoder_learns_from_the_loss_only_through_the_conditioning_frames()
     assert all(p.grad is not None for p in d.encoder.parameters())
 
 
+@pytest.mark.parametrize(("offset_by_sigma", "c_skip"), [(False, 1 / (1 + 0.002**2 + 0.09)), (True, 1 / (1 + 0.002**2))])
+def test_d_is_preconditioned_at_the_total_noise_level_when_sampling(offset_by_sigma, c_skip):
+    # a fresh D's F is exactly 0 (zero-initialised output conv), so D(x; sigma) = clamp(c_skip x): at the
+    # sampler's last level, sigma 0.002, DIAMOND's offset noise makes c_skip 1 / (1 + 0.3^2), not ~1
+    d = tiny_dynamics(offset_by_sigma=offset_by_sigma)
+    x = torch.randn(2, *d.state_shape)
+    z_cond = torch.randn(2, 4, *d.state_shape)
+    denoised = d.denoise(x, torch.full((2,), 0.002), z_cond, torch.zeros(2, 4, dtype=torch.long))
+    torch.testing.assert_close(denoised, d.clamp_output(c_skip * x))
+
+
 @pytest.mark.parametrize(("p", "n"), [(0.0, 20), (0.5, 200), (1.0, 20)])
 def test_random_switching_happens_with_its_probability(p, n):
     torch.manual_seed(0)

@@ -30,18 +30,18 @@ class DiffusionDynamics(Dynamics):
 
     def __init__(self, num_conditioning: int, sigma_data: float, p_mean: float, p_std: float, sigma_min_train: float,
                  sigma_max_train: float, offset_noise: float, sampling_steps: int, sampling_order: int, sigma_min: float,
-                 sigma_max: float, rho: float, s_churn: float, random_switch: float) -> None:
+                 sigma_max: float, rho: float, s_churn: float, random_switch: float, offset_by_sigma: bool = False) -> None:
         super().__init__()
         if not 0.0 <= random_switch <= 1.0:
             raise ValueError(f"random_switch is a probability, got {random_switch}")
         self.num_conditioning = num_conditioning
         self.precond = EDMPrecond(sigma_data)
-        self.noise = TrainingNoise(p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise)
+        self.noise = TrainingNoise(p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise, offset_by_sigma)
         self.sampler = Sampler(sampling_steps, sigma_min, sigma_max, rho, sampling_order, s_churn)
         self.random_switch = random_switch
 
     def network(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """F's output for noisy states x_sigma (B, *S) at noise levels sigma (B,), conditioned on (B, n, *S) and (B, n)."""
+        """F's output for x_sigma (B, *S) at total noise levels sigma (B,), conditioned on (B, n, *S) and (B, n)."""
         s = sigma.view(-1, 1, 1, 1)
         x_cond = x_cond / self.precond.sigma_data  # (B, n, *S)
         return self.denoiser(self.precond.c_in(s) * x_sigma, self.precond.c_noise(sigma), x_cond, actions)
@@ -55,7 +55,8 @@ class DiffusionDynamics(Dynamics):
         return x_hat
 
     def denoise(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """D(x_sigma; sigma) = c_skip x_sigma + c_out F(c_in x_sigma, ...), clamped; sigma (B,)."""
+        """D(x_sigma; sigma) = c_skip x_sigma + c_out F(c_in x_sigma, ...), clamped; sigma (B,), offset noise aside."""
+        sigma = self.noise.total_sigma(sigma)  # (B,) what the preconditioning sees
         f_x = self.network(x_sigma, sigma, x_cond, actions)  # (B, *S)
         return self.clamp_output(self.precond.denoised(x_sigma, sigma.view(-1, 1, 1, 1), f_x))
 
@@ -64,8 +65,9 @@ class DiffusionDynamics(Dynamics):
         """One loss term and D's one-step prediction: MSE of F against (x0 - c_skip x_sigma) / c_out, target detached."""
         x0 = x_target.detach()  # (B, *S) stop-gradient target
         sigma = self.noise.sample_sigma(x0.shape[0], x0.device)  # (B,)
-        s = sigma.view(-1, 1, 1, 1)
         x_sigma = self.noise.add_noise(x0, sigma)  # (B, *S), no gradient: built from x0
+        sigma = self.noise.total_sigma(sigma)  # (B,) the offset noise included
+        s = sigma.view(-1, 1, 1, 1)
         f_x = self.network(x_sigma, sigma, x_cond, actions)  # (B, *S)
         loss = masked_mse(f_x, self.precond.target(x0, x_sigma, s), mask.float())
         return loss, self.clamp_output(self.precond.denoised(x_sigma, s, f_x))

@@ -20,7 +20,8 @@ class LatentDiffusion(DiffusionDynamics):
     `random_switch`, D's own one-step prediction instead of E's latent.
 
     Ablation switches: `clamp: null` drops C(z) on E's and D's outputs; `dynamics_grad: false` stops the
-    denoising loss at the latents, so E learns from R's loss alone.
+    denoising loss at the latents, so E learns from R's loss alone. Offset noise is DIAMOND's unless
+    `offset_by_sigma` (`jedi.models.diffusion.TrainingNoise`).
     """
 
     method = "JEDI"
@@ -41,6 +42,7 @@ class LatentDiffusion(DiffusionDynamics):
         sigma_min_train: float = 2e-3,
         sigma_max_train: float = 20.0,
         offset_noise: float = 0.3,
+        offset_by_sigma: bool = False,
         sampling_steps: int = 3,
         sampling_order: int = 1,
         sigma_min: float = 2e-3,
@@ -53,7 +55,8 @@ class LatentDiffusion(DiffusionDynamics):
         dynamics_grad: bool = True,
     ) -> None:
         super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
-                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch)
+                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch,
+                         offset_by_sigma)
         self.encoder_channels, self.encoder_downsample = tuple(encoder_channels), tuple(encoder_downsample)
         self.encoder = Encoder(3, self.encoder_channels, self.encoder_downsample, clamp)
         down = 2 ** sum(bool(d) for d in encoder_downsample)

@@ -37,6 +37,7 @@ class PixelDiffusion(DiffusionDynamics):
         sigma_min_train: float = 2e-3,
         sigma_max_train: float = 20.0,
         offset_noise: float = 0.3,
+        offset_by_sigma: bool = False,
         sampling_steps: int = 3,
         sampling_order: int = 1,
         sigma_min: float = 2e-3,
@@ -47,7 +48,8 @@ class PixelDiffusion(DiffusionDynamics):
         frame_size: int = 64,
     ) -> None:
         super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
-                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch)
+                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch,
+                         offset_by_sigma)
         self.state_shape = (3, frame_size, frame_size)
         self.denoiser = PixelDenoiser(num_actions, 3, num_conditioning, tuple(channels), tuple(depths), tuple(attention),
                                       cond_dim)
