@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 120                 # ~47 min on the 2 cores of the later sessions (docs/catch.md)
+  max_epochs: 70                  # ~29 min on the 2 cores of the later sessions (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
@@ -22,12 +22,9 @@ model:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {frame_size: 32, encoder_channels: [16, 16, 16, 16], encoder_downsample: [true, true, false, false],
                 channels: 64, cond_dim: 128,
-                # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002, a
-                # near no-op (same open-loop error, tools/open_loop.py, docs/catch.md): 2 calls of D per step, not 3
-                sampling_steps: 2, sigma_min: 0.283,
-                # the offset noise scaled by sigma and no offset in the preconditioning: not DIAMOND's form (the
-                # default), but the one this config's runs were measured with (docs/catch.md)
-                offset_by_sigma: true}
+                # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002: 2 calls
+                # of D per step, not 3, for the same R accuracy on imagined latents (tools/open_loop.py, docs/catch.md)
+                sampling_steps: 2, sigma_min: 0.283}
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128}
   world_model_optim:
     dynamics: {lr: 3.0e-4, warmup_steps: 100, max_grad_norm: 1.0}
@@ -38,7 +35,7 @@ model:
     entropy_weight: 0.01
     optim: {lr: 1.0e-3, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
-  budget: 12400                   # 500 random steps, then 100 per epoch
+  budget: 7400                    # 500 random steps, then 100 per epoch
   steps_per_epoch: 100
   first_epoch_min_steps: 500
   first_epoch_max_steps: 500
