@@ -74,8 +74,9 @@ def test_offset_noise_is_diamonds_a_fixed_std_per_channel_not_scaled_by_sigma():
     sigma = torch.full((4000,), 0.01)
     diamond = TrainingNoise(offset_noise=0.3).add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
     assert diamond.mean(dim=(2, 3)).var().item() == pytest.approx(0.09, rel=0.1)  # x + 0.3 eps_c + sigma eps
-    scaled = TrainingNoise(offset_noise=0.3, offset_by_sigma=True).add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
-    assert scaled.mean(dim=(2, 3)).var().item() == pytest.approx(0.01**2 * (0.09 + 1 / 64), rel=0.1)  # x + sigma (eps + 0.3 eps_c)
+    scaled = TrainingNoise(offset_noise=0.3, offset_by_sigma=True)
+    x = scaled.add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
+    assert x.mean(dim=(2, 3)).var().item() == pytest.approx(0.01**2 * (0.09 + 1 / 64), rel=0.1)  # x + sigma (eps + 0.3 eps_c)
 
 
 @pytest.mark.parametrize("sigma", [0.01, 0.5, 3.0])
