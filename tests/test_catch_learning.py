@@ -21,6 +21,6 @@ def test_jedi_learns_catch_in_50_epochs(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     scores = json.loads((run / "scores.json").read_text())
     assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == 5400
-    # random play scores about -0.6 (one catch in five); 0.0 is one catch in two. Seed 1's full run (epsilon 0.2)
-    # evaluated to 0.34 at its epoch-50 checkpoint, the run this test makes (docs/catch.md)
+    # random play scores about -0.6 (one catch in five); 0.0 is one catch in two. Seed 1's 70-epoch run evaluated
+    # to 0.38 at its epoch-50 checkpoint, the run this test makes (docs/catch.md)
     assert scores["mean_return"] >= 0.0
