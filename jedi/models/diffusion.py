@@ -55,7 +55,7 @@ class TrainingNoise:
     DIAMOND's offset noise: x_sigma = x0 + offset_noise * per-channel eps + sigma * eps, preconditioned at the
     total noise level sqrt(sigma^2 + offset_noise^2) (`total_sigma`), in training and in sampling alike.
     `offset_by_sigma` is this project's earlier form, not DIAMOND's: the offset scaled by sigma and the
-    preconditioning at sigma (configs/catch.yaml's runs were measured with it, docs/catch.md).
+    preconditioning at sigma (the Catch runs in docs/catch.md before 2026-12-15 were measured with it).
     """
 
     p_mean: float = -0.4
