@@ -19,7 +19,7 @@ data:
 model:
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
-    init_args: {channels: 32, cond_dim: 64}
+    init_args: {channels: [32], cond_dim: 64}
   reward_end: {channels: 32, depths: [1], cond_dim: 32, lstm_dim: 64}
   actor_critic: {lstm_dim: 64, horizon: 5}
 collector:

@@ -1,4 +1,4 @@
-# JEDI on Atari100k, the paper's setting (DESIGN.md §4): every number here is the paper's (or DIAMOND's) default.
+# JEDI on Atari100k, the paper's setting: every number here is the paper's (or DIAMOND's) default (docs/agent.md).
 #   jedi fit --config configs/jedi.yaml                       # Breakout, seed 1, run dir runs/Breakout-seed1
 #   jedi fit --config configs/jedi.yaml --data.game Pong --seed_everything 2
 #   jedi fit --config configs/jedi.yaml --ckpt_path last      # resume a killed run
@@ -26,8 +26,9 @@ model:
       encoder_channels: [32, 32, 32, 16]
       encoder_downsample: [true, true, true, false]
       clamp: 3.0                  # C(z) = s tanh(z / s), s = 3, on E's and D's outputs
-      channels: 160
-      num_blocks: 1
+      channels: [160]             # DIAMOND's UNet at one level, no downsampling: 4.33M parameters (18 actions)
+      depths: [1]
+      attention: [false]          # self-attention only in the UNet's two middle blocks
       cond_dim: 256
       sigma_data: 1.0
       p_mean: -0.4
@@ -41,15 +42,17 @@ model:
       sigma_max: 5.0
       rho: 7.0
       s_churn: 0.0                # 1 for the stochastic runs
+      sampler_form: diamond       # DIAMOND's sampler (N(0, 1) start, churn calls D at sigma); `edm`: the textbook
       random_switch: 0.5
       encoder_lr_scale: 0.3
-  reward_end: {channels: 32, depths: [2, 2, 2, 2], cond_dim: 128, lstm_dim: 512, pair: false}
+  reward_end: {channels: 32, depths: [2, 2, 2, 2], cond_dim: 128, lstm_dim: 512, pair: false, attention: true}
   world_model_optim:
     dynamics: {lr: 1.0e-4, eps: 1.0e-8, weight_decay: 0.01, warmup_steps: 1000, max_grad_norm: 1.0}
     reward_end: {lr: 1.0e-4, eps: 1.0e-8, weight_decay: 0.01, warmup_steps: 100, max_grad_norm: 100.0}
   actor_critic:
     lstm_dim: 512
-    horizon: 15
+    horizon: 15                   # imagined episodes are truncated after 15 steps
+    backup_every: 15              # imagined steps per actor-critic update
     gamma: 0.985
     lam: 0.95
     entropy_weight: 0.001

@@ -1,4 +1,4 @@
-"""The `ActorCritic` LightningModule: the policy/value network trained in imagination with λ-returns (DESIGN.md §4)."""
+"""The `ActorCritic` LightningModule: the policy/value network trained in imagination with λ-returns (DIAMOND's loss)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import lightning as L
 import torch
 from torch import nn
 
-from jedi.imagination import imagine
+from jedi.imagination import ImaginationStream, Starts
 from jedi.models.actor_critic import ActorCriticNet
 from jedi.models.actor_critic_loss import actor_critic_loss
 from jedi.models.encoder import Encoder
@@ -26,12 +26,13 @@ def actor_critic_optim_default() -> OptimConfig:
 
 @dataclass
 class ActorCriticConfig:
-    """Network size, imagination and loss settings of the actor-critic (DESIGN.md §4)."""
+    """Network size, imagination and loss settings of the actor-critic (the paper's and DIAMOND's values)."""
 
     lstm_dim: int = 512
     encoder_channels: tuple[int, ...] | None = None  # DIAMOND's own CNN, e.g. [32, 32, 64, 64]; None: flattened state
     encoder_downsample: tuple[bool, ...] | None = None  # a 2x max-pool after each level where true
-    horizon: int = 15
+    horizon: int = 15  # an imagined episode is truncated after this many steps (DIAMOND's WorldModelEnv horizon)
+    backup_every: int | None = None  # imagined steps per update (DIAMOND's backup_every); None: the horizon
     gamma: float = 0.985
     lam: float = 0.95
     entropy_weight: float = 1e-3
@@ -52,25 +53,31 @@ def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tu
 
 
 class ActorCritic(L.LightningModule):
-    """pi and V on the world model's states; `loss(batch, world_model)` imagines from the batch and returns (loss, logs)."""
+    """pi and V on the world model's states; `loss(world_model, starts, batch_size)` continues the imagination
+    stream (`jedi.imagination.ImaginationStream`) for one update and returns (loss, logs)."""
 
     def __init__(self, num_actions: int, state_shape: tuple[int, ...], config: ActorCriticConfig | None = None) -> None:
         super().__init__()
         self.config = config or ActorCriticConfig()
         encoder, in_features = state_encoder(state_shape, self.config)
         self.net = ActorCriticNet(num_actions, in_features, self.config.lstm_dim, encoder)
+        self.stream: ImaginationStream | None = None
 
-    def loss(self, batch: dict[str, Any], world_model: WorldModel) -> tuple[torch.Tensor, dict[str, float]]:
-        """Imagine H steps from the batch's burn-in segments (world model frozen), then REINFORCE + value loss."""
+    def imagination(self, batch_size: int) -> ImaginationStream:
+        """The run's stream of `batch_size` imagined rows (made on first use)."""
+        if self.stream is None or self.stream.batch_size != batch_size:
+            self.stream = ImaginationStream(batch_size, self.config.horizon)
+        return self.stream
+
+    def loss(self, world_model: WorldModel, starts: Starts, batch_size: int) -> tuple[torch.Tensor, dict[str, float]]:
+        """The next `backup_every` imagined steps (world model frozen), then REINFORCE with a value baseline + value loss."""
         cfg = self.config
-        traj = imagine(world_model, self.net, batch, cfg.horizon)
-        no_truncation = torch.zeros_like(traj.reward)  # (B, H)
-        returns = lambda_returns(traj.reward, traj.terminated, no_truncation, traj.values[:, 1:].detach(), cfg.gamma, cfg.lam)
-        loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values[:, :-1], returns, traj.mask,
-                                       cfg.entropy_weight, cfg.value_weight)
-        logs["imagined_return"] = (traj.reward * traj.mask).sum(1).mean().item()
-        logs["imagined_lambda_return"] = returns[:, 0].mean().item()
-        logs["imagined_termination"] = traj.terminated.max(1).values.mean().item()
+        traj = self.imagination(batch_size).rollout(world_model, self.net, starts, cfg.backup_every or cfg.horizon)
+        returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
+        loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, cfg.entropy_weight, cfg.value_weight)
+        logs["imagined_reward"] = traj.reward.mean().item()
+        logs["imagined_lambda_return"] = returns.mean().item()
+        logs["imagined_termination"] = traj.terminated.mean().item()
         return loss, logs
 
     def make_optimizer(self) -> Optim:

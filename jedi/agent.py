@@ -81,8 +81,13 @@ class Agent(L.LightningModule):
         if phase == "reward_end":
             return self.world_model.reward_end_loss(batch)
         if phase == "actor_critic":
-            return self.actor_critic.loss(batch, self.world_model)
+            return self.actor_critic.loss(self.world_model, self.imagination_starts, batch["batch_size"])
         raise ValueError(f"unknown phase {phase!r}; expected one of {PHASES}")
+
+    def imagination_starts(self, n: int) -> dict[str, Any]:
+        """n real segments from the replay, on this module's device: where imagined episodes start (and restart)."""
+        batch = self.trainer.datamodule.sample("actor_critic", n)
+        return {key: batch[key].to(self.device) for key in ("obs", "action", "mask_obs")}
 
     def training_step(self, batch: dict[str, Any], batch_idx: int) -> None:
         """One update of the batch's component: backward, clip, step, warm-up schedule; logs kept for the epoch."""
@@ -109,7 +114,7 @@ class Agent(L.LightningModule):
         for phase, optimizer in zip(PHASES, self.optimizers(), strict=True):
             logs[f"lr/{phase}"] = optimizer.param_groups[0]["lr"]
         self._logs.clear()
-        self.log_dict(logs, on_step=False, on_epoch=True)
+        self.log_dict(logs, on_step=False, on_epoch=True, batch_size=1)  # already the epoch's means
 
     def collection_policy(self, seed: int) -> AgentPolicy:
         """The policy the collector runs in the real env (it adds its own epsilon), seeded by the collector."""
@@ -120,13 +125,19 @@ class Agent(L.LightningModule):
         return AgentPolicy(self.world_model, self.actor_critic.net, seed=seed)
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        """Store the global RNG states (python, torch) so a resumed run draws the same numbers."""
+        """Store the global RNG states (python, torch) and the imagination stream, so a resumed run goes on as before."""
         checkpoint["rng"] = {"python": random.getstate(), "torch": torch.get_rng_state()}
         if torch.cuda.is_available():
             checkpoint["rng"]["cuda"] = torch.cuda.get_rng_state_all()
+        stream = self.actor_critic.stream
+        if stream is not None:
+            checkpoint["imagination"] = {"batch_size": stream.batch_size, **stream.state_dict()}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        """Restore the RNG states saved by on_save_checkpoint."""
+        """Restore the RNG states and the imagination stream saved by on_save_checkpoint."""
+        if "imagination" in checkpoint:
+            saved = checkpoint["imagination"]
+            self.actor_critic.imagination(saved["batch_size"]).load_state_dict(saved)
         rng = checkpoint.get("rng")
         if rng is None:
             return

@@ -1,74 +1,156 @@
-"""Imagination: burn-in on real frames, then H steps of policy, dynamics sampling and sampled rewards/ends, batched."""
+"""Imagination as DIAMOND runs it: B imagined episodes side by side that persist across actor-critic updates.
+
+DIAMOND's `WorldModelEnv` and `env_loop`: each row of the stream is an imagined episode started from a real
+replay segment. Every step the policy samples a_t, D samples the next state, R samples the reward class and the
+termination; an episode ends when R says so or after `horizon` steps (a truncation), and that row restarts at
+once from a new real segment, with the actor-critic's and R's recurrent states burnt in on it. An update takes
+the next `steps` steps of the stream (DIAMOND's `backup_every`): every step counts, and the rows and recurrent
+states carry on into the next update (gradients are cut between updates).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torch.distributions import Categorical
 
-from jedi.models.actor_critic import ActorCriticNet
+from jedi.models.actor_critic import ActorCriticNet, CellState
 from jedi.world_model import WorldModel
+
+Starts = Callable[[int], dict[str, Any]]  # n -> n real segments: obs (n, L, 3, H, W) uint8, action (n, L), mask_obs (n, L)
 
 
 @dataclass
 class Imagined:
-    """An imagined batch of trajectories of H steps from B real starting points."""
+    """`steps` imagined steps of the B rows of the stream."""
 
-    logits: torch.Tensor  # (B, H, A) policy logits, with gradient
-    actions: torch.Tensor  # (B, H) sampled actions
-    values: torch.Tensor  # (B, H + 1) V(s_0..s_H), with gradient
-    reward: torch.Tensor  # (B, H) sampled rewards in {-1, 0, 1}
-    terminated: torch.Tensor  # (B, H) sampled terminations, 0/1
-    mask: torch.Tensor  # (B, H) steps not past an earlier termination
+    logits: torch.Tensor  # (B, T, A) policy logits, with gradient
+    actions: torch.Tensor  # (B, T) sampled actions
+    values: torch.Tensor  # (B, T) V(s_t), with gradient
+    next_values: torch.Tensor  # (B, T) V(s_{t+1}) before any restart of the row, detached: the bootstrap
+    reward: torch.Tensor  # (B, T) sampled rewards in {-1, 0, 1}
+    terminated: torch.Tensor  # (B, T) sampled terminations, 0/1
+    truncated: torch.Tensor  # (B, T) the episode reached `horizon` steps, 0/1
 
 
-def imagine(world_model: WorldModel, actor_critic: ActorCriticNet, batch: dict[str, Any], horizon: int) -> Imagined:
-    """Roll out the policy `horizon` steps in the frozen world model from each segment's last real frame.
+def cycling_starts(batch: dict[str, Any]) -> Starts:
+    """Starts handed out from the rows of one batch in order, round and round (tests and benchmarks)."""
+    position = 0
 
-    The first L - 1 frames of each segment (burn-in) warm up the actor-critic's and R's LSTMs; D conditions on
-    the last `num_conditioning` states and actions, the newest action being the policy's. A segment whose last
-    frame is an episode's final observation (no step was taken from it) is masked out entirely.
-    """
-    dynamics, reward_end = world_model.dynamics, world_model.reward_end
-    with torch.no_grad():
-        z = world_model.encode(batch["obs"])  # (B, L, *S)
-    actions = batch["action"]  # (B, L)
-    b, length = actions.shape
-    n = dynamics.num_conditioning
-    if length < n:
-        raise ValueError(f"actor-critic segments need at least {n} frames (num_conditioning), got {length}")
-    hx = actor_critic.initial_state(b, z.device)
-    r_state = None
-    with torch.no_grad():
-        for t in range(length - 1):
-            _, _, hx = actor_critic(z[:, t], hx)
-        if length > 1:
-            nxt = z[:, 1:] if reward_end.pair else None
-            _, _, r_state = reward_end(z[:, :-1], actions[:, :-1], nxt)
-    z_hist, a_hist = z[:, -n:], actions[:, -n:].clone()  # (B, n, *S), (B, n)
-    z_t = z[:, -1]  # (B, *S)
-    out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "reward", "terminated")}
-    for _ in range(horizon):
-        logits, value, hx = actor_critic(z_t, hx)  # (B, A), (B,)
-        a_t = Categorical(logits=logits.detach()).sample()  # (B,)
-        a_hist = torch.cat([a_hist[:, :-1], a_t[:, None]], dim=1)  # (B, n) the action at z_t is the policy's
+    def starts(n: int) -> dict[str, Any]:
+        nonlocal position
+        size = batch["action"].shape[0]
+        rows = torch.arange(position, position + n) % size
+        position = (position + n) % size
+        return {key: batch[key][rows] for key in ("obs", "action", "mask_obs")}
+
+    return starts
+
+
+class ImaginationStream:
+    """The persistent imagined batch: histories of `num_conditioning` states and actions, LSTM states, episode lengths."""
+
+    def __init__(self, batch_size: int, horizon: int) -> None:
+        if horizon < 1:
+            raise ValueError(f"the imagination horizon must be >= 1, got {horizon}")
+        self.batch_size = batch_size
+        self.horizon = horizon
+        self.state: dict[str, Any] | None = None  # None until the first rollout starts the rows
+
+    def _begin(self, world_model: WorldModel, starts: Starts, n: int) -> tuple[torch.Tensor, torch.Tensor, Any]:
+        """n new rows: their state and action histories (n, k, *S), (n, k) and R's state burnt in on them."""
+        segments = starts(n)
+        dynamics, reward_end = world_model.dynamics, world_model.reward_end
+        k = dynamics.num_conditioning
+        actions = segments["action"]  # (n, L)
+        if actions.shape[1] < k:
+            raise ValueError(f"imagination starts need at least {k} frames (num_conditioning), got {actions.shape[1]}")
         with torch.no_grad():
-            z_next = dynamics.imagine_step(z_hist, a_hist)  # (B, *S)
-            nxt = z_next[:, None] if reward_end.pair else None
-            rew_logits, end_logits, r_state = reward_end(z_t[:, None], a_t[:, None], nxt, r_state)  # (B, 1, 3), (B, 1, 2)
-            reward = Categorical(logits=rew_logits[:, 0]).sample().float() - 1  # (B,)
-            end = Categorical(logits=end_logits[:, 0]).sample().float()  # (B,)
-        for key, value_t in zip(out, (logits, a_t, value, reward, end), strict=True):
-            out[key].append(value_t)
-        z_hist = torch.cat([z_hist[:, 1:], z_next[:, None]], dim=1)  # (B, n, *S)
-        a_hist = torch.cat([a_hist[:, 1:], torch.zeros_like(a_t)[:, None]], dim=1)  # (B, n), last slot set next step
-        z_t = z_next
-    _, last_value, _ = actor_critic(z_t, hx)  # (B,)
-    out["values"].append(last_value)
-    traj = {k: torch.stack(v, dim=1) for k, v in out.items()}
-    alive = torch.cumprod(1 - traj["terminated"], dim=1)  # (B, H) 0 from the first termination on
-    mask = torch.cat([torch.ones_like(alive[:, :1]), alive[:, :-1]], dim=1).bool()  # (B, H) that step itself counts
-    mask &= batch["mask_step"][:, -1:]  # a segment ending on an episode's final frame starts no rollout
-    return Imagined(mask=mask, **traj)
+            z = world_model.encode(segments["obs"], segments["mask_obs"])  # (n, L, *S)
+            nxt = z[:, 1:] if reward_end.pair else None
+            _, _, r_state = reward_end(z[:, :-1], actions[:, :-1], nxt)  # R burnt in on the L - 1 first steps
+        return z, actions, r_state
+
+    def _start(self, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts) -> None:
+        """Fill every row; the actor-critic starts from a zero state (DIAMOND's first reset has no burn-in)."""
+        z, actions, r_state = self._begin(world_model, starts, self.batch_size)
+        k = world_model.dynamics.num_conditioning
+        self.state = {"z": z[:, -k:], "a": actions[:, -k:].clone(), "ac": actor_critic.initial_state(self.batch_size, z.device),
+                      "r": r_state, "length": torch.zeros(self.batch_size, dtype=torch.long, device=z.device)}
+
+    def _restart(self, rows: torch.Tensor, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts,
+                 hx: CellState) -> CellState:
+        """Start new episodes in `rows` (B,) bool; returns the actor-critic state, burnt in on them with gradient."""
+        s = self.state
+        z, actions, r_state = self._begin(world_model, starts, int(rows.sum()))
+        k = world_model.dynamics.num_conditioning
+        s["z"][rows], s["a"][rows], s["length"][rows] = z[:, -k:], actions[:, -k:], 0
+        for old, new in zip(s["r"], r_state, strict=True):
+            old[:, rows] = new  # (1, B, lstm) R's state, no gradient
+        burn = actor_critic.initial_state(z.shape[0], z.device)
+        for t in range(z.shape[1] - 1):
+            _, _, burn = actor_critic(z[:, t], burn)
+        keep = (~rows).float()[:, None]  # (B, 1)
+        return tuple((h * keep).index_put((rows,), new) for h, new in zip(hx, burn, strict=True))
+
+    def rollout(self, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts, steps: int) -> Imagined:
+        """The next `steps` steps of every row, the world model frozen (no gradient); gradients reach the actor-critic."""
+        if self.state is None:
+            self._start(world_model, actor_critic, starts)
+        s = self.state = self._on(next(actor_critic.parameters()).device)
+        dynamics, reward_end = world_model.dynamics, world_model.reward_end
+        hx = tuple(h.detach() for h in s["ac"])
+        out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "final", "reward",
+                                                              "terminated", "truncated")}
+        for _ in range(steps):
+            z_t = s["z"][:, -1]  # (B, *S)
+            logits, value, hx = actor_critic(z_t, hx)  # (B, A), (B,)
+            a_t = Categorical(logits=logits.detach()).sample()  # (B,)
+            s["a"][:, -1] = a_t  # the action at z_t is the policy's
+            with torch.no_grad():
+                z_next = dynamics.imagine_step(s["z"], s["a"])  # (B, *S)
+                nxt = z_next[:, None] if reward_end.pair else None
+                rew_logits, end_logits, s["r"] = reward_end(z_t[:, None], a_t[:, None], nxt, s["r"])  # (B, 1, 3), (B, 1, 2)
+                reward = Categorical(logits=rew_logits[:, 0]).sample().float() - 1  # (B,)
+                end = Categorical(logits=end_logits[:, 0]).sample()  # (B,)
+            s["length"] += 1
+            truncated = s["length"] >= self.horizon  # (B,)
+            s["z"] = torch.cat([s["z"][:, 1:], z_next[:, None]], dim=1)  # (B, k, *S)
+            s["a"] = torch.cat([s["a"][:, 1:], s["a"][:, :1]], dim=1)  # (B, k), the last slot is set next step
+            dead = end.bool() | truncated  # (B,)
+            final = torch.zeros_like(value)  # (B,) V of the final state, for rows that end here
+            if dead.any():
+                with torch.no_grad():
+                    _, final[dead], _ = actor_critic(z_next[dead], (hx[0][dead], hx[1][dead]))
+                hx = self._restart(dead, world_model, actor_critic, starts, hx)
+            for key, v in zip(out, (logits, a_t, value, final, reward, end.float(), truncated.float()), strict=True):
+                out[key].append(v)
+        with torch.no_grad():
+            _, last, _ = actor_critic(s["z"][:, -1], hx)  # (B,) V after the last step, recurrent state unchanged
+        s["ac"] = tuple(h.detach() for h in hx)
+        traj = {k: torch.stack(v, dim=1) for k, v in out.items()}
+        ended = (traj["terminated"] + traj["truncated"]).clamp(max=1).bool()  # (B, T)
+        following = torch.cat([traj["values"][:, 1:].detach(), last[:, None]], dim=1)  # (B, T) V of the next row state
+        next_values = torch.where(ended, traj.pop("final"), following)
+        return Imagined(next_values=next_values, **traj)
+
+    def state_dict(self) -> dict[str, Any]:
+        """A copy of the rows' histories, recurrent states and episode lengths (None before the first rollout)."""
+        if self.state is None:
+            return {"state": None}
+        return {"state": {key: [h.clone() for h in value] if isinstance(value, tuple) else value.clone()
+                          for key, value in self.state.items()}}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from a copy of `state_dict()` (its tensors go to the models' device at the next rollout)."""
+        saved = state["state"]
+        self.state = None if saved is None else {
+            key: tuple(h.clone() for h in value) if isinstance(value, list) else value.clone() for key, value in saved.items()}
+
+    def _on(self, device: torch.device) -> dict[str, Any]:
+        """The stream's state with every tensor on `device`."""
+        return {key: tuple(h.to(device) for h in value) if isinstance(value, tuple) else value.to(device)
+                for key, value in self.state.items()}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -23,11 +24,12 @@ class OptimConfig:
 
 
 def no_decay_ids(module: nn.Module) -> set[int]:
-    """ids of the parameters that take no weight decay: biases, normalisation and embedding weights."""
+    """ids of the parameters that take no weight decay: every name containing "bias" (LSTM `bias_ih`/`bias_hh`
+    too), normalisation and embedding weights; DIAMOND's `configure_opt` groups."""
     skip = set()
     for m in module.modules():
         for name, p in m.named_parameters(recurse=False):
-            if name.endswith("bias") or isinstance(m, (nn.GroupNorm, nn.LayerNorm, nn.Embedding)):
+            if "bias" in name or isinstance(m, (nn.GroupNorm, nn.LayerNorm, nn.Embedding)):
                 skip.add(id(p))
     return skip
 
@@ -41,9 +43,14 @@ def param_groups(skip: set[int], params: Iterable[nn.Parameter], lr: float, weig
     return [g for g in groups if g["params"]]
 
 
+def warmup_factor(step: int, warmup_steps: int) -> float:
+    """DIAMOND's `get_lr_sched`: step / warmup_steps for the first warmup_steps updates (0 at the first), then 1."""
+    return 1.0 if step >= warmup_steps else step / max(1, warmup_steps)
+
+
 def linear_warmup(optimizer: torch.optim.Optimizer, warmup_steps: int) -> torch.optim.lr_scheduler.LambdaLR:
-    """lr x min(1, (step + 1) / warmup_steps): DIAMOND's linear warm-up, then constant."""
-    return torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: min(1.0, (step + 1) / max(1, warmup_steps)))
+    """lr x `warmup_factor(step)`: DIAMOND's linear warm-up, then constant."""
+    return torch.optim.lr_scheduler.LambdaLR(optimizer, functools.partial(warmup_factor, warmup_steps=warmup_steps))
 
 
 def component_optimizer(

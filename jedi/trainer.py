@@ -10,11 +10,28 @@ import lightning as L
 from jedi.callbacks.collector import find_collector
 from jedi.callbacks.evaluation import run_evaluation
 from jedi.checkpoint_io import CheckpointError, load_checkpoint_file
+from jedi.models.diamond_state import agent_state_dict, is_diamond_agent
+from jedi.models.dynamics import PixelDiffusion
 
 
 def resolve_checkpoint(ckpt_path: str, run_dir: Path) -> Path:
     """`last` -> `<run>/checkpoints/last.ckpt`; any other value is a path."""
     return run_dir / "checkpoints" / "last.ckpt" if ckpt_path == "last" else Path(ckpt_path)
+
+
+def model_weights(model: L.LightningModule, checkpoint: dict[str, Any], path: Path) -> dict[str, Any]:
+    """The checkpoint's state dict for `model`: a Lightning checkpoint's, or a DIAMOND agent's mapped onto the pixel plugin."""
+    if is_diamond_agent(checkpoint):
+        if not isinstance(model.world_model.dynamics, PixelDiffusion):
+            raise CheckpointError(f"{path}: a DIAMOND agent; evaluate it with the pixel_diffusion plugin "
+                                  "(--config configs/ablations/pixel_diffusion.yaml)")
+        try:
+            return agent_state_dict(checkpoint)
+        except KeyError as e:
+            raise CheckpointError(f"{path}: not a DIAMOND agent's state dict ({e.args[0]})") from None
+    if "state_dict" not in checkpoint:
+        raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict) nor a DIAMOND agent")
+    return checkpoint["state_dict"]
 
 
 def collected_steps(checkpoint: dict[str, Any]) -> int:
@@ -40,10 +57,11 @@ class JediTrainer(L.Trainer):
         output: str | None = None,
         weights_only: bool | None = None,
     ) -> dict[str, Any]:
-        """Run `episodes` test episodes (DESIGN.md §3) with the checkpoint's policy; write scores.json and `record` GIFs.
+        """Run `episodes` test episodes (the Atari100k protocol) with the checkpoint's policy; write scores.json and GIFs.
 
         Args:
-            ckpt_path: checkpoint to evaluate (`last`: the run's `checkpoints/last.ckpt`).
+            ckpt_path: checkpoint to evaluate (`last`: the run's `checkpoints/last.ckpt`); a DIAMOND agent's state dict
+                (`agent_versions/agent_epoch_*.pt` of DIAMOND's code) is evaluated with the pixel_diffusion plugin.
             episodes: number of test episodes (the paper: 100).
             num_envs: environments run in parallel, the policy batched over them.
             record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
@@ -55,9 +73,12 @@ class JediTrainer(L.Trainer):
         run_dir = Path(self.default_root_dir)
         path = resolve_checkpoint(ckpt_path, run_dir)
         checkpoint = load_checkpoint_file(path)
-        if "state_dict" not in checkpoint:
-            raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict)")
-        model.load_state_dict(checkpoint["state_dict"])
+        weights = model_weights(model, checkpoint, path)
+        try:
+            model.load_state_dict(weights)
+        except RuntimeError as e:  # parameter names or shapes that are not the config's models
+            first = " ".join(line.strip() for line in str(e).splitlines()[1:2])[:200]
+            raise CheckpointError(f"{path}: its weights do not fit the config's models: {first}") from None
         model.to(self.strategy.root_device).eval()
         collector = find_collector(self)
         steps = collected_steps(checkpoint) or (collector.env_steps if collector else 0)

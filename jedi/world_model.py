@@ -15,7 +15,7 @@ from jedi.optim import Optim, OptimConfig, component_optimizer
 
 @dataclass
 class RewardEndConfig:
-    """R's architecture (DESIGN.md §4): res blocks [2,2,2,2] x 32 channels, conditioning 128, LSTM 512."""
+    """R's architecture: res blocks [2,2,2,2] x 32 channels, two attention blocks, conditioning 128, LSTM 512."""
 
     channels: int = 32
     depths: tuple[int, ...] = (2, 2, 2, 2)
@@ -23,7 +23,7 @@ class RewardEndConfig:
     lstm_dim: int = 512
     pair: bool = False  # True: DIAMOND's (z_t, z_{t+1}) input instead of the paper's z_t
     downsample: bool = False  # True: halve the resolution between levels (DIAMOND's pixel R)
-    attention: bool = False  # True: two self-attention blocks at the end (DIAMOND's pixel R)
+    attention: bool = True  # two self-attention residual blocks at the end (DIAMOND's R, kept by the paper)
 
 
 def dynamics_optim_default() -> OptimConfig:
@@ -56,9 +56,9 @@ class WorldModel(L.LightningModule):
                                          cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
         self.optim = optim or WorldModelOptim()
 
-    def encode(self, obs: torch.Tensor) -> torch.Tensor:
-        """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape)."""
-        return self.dynamics.encode(obs)
+    def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape); padding (mask (B, L) false) as gray frames."""
+        return self.dynamics.encode(obs, mask)
 
     def dynamics_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """(loss, logs) of the dynamics model on a world-model batch."""
@@ -66,7 +66,7 @@ class WorldModel(L.LightningModule):
 
     def reward_end_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """(loss, logs) of R on a reward/end batch; the states carry gradient into the encoder."""
-        states = self.encode(batch["obs"])  # (B, L, *S)
+        states = self.encode(batch["obs"], batch["mask_obs"])  # (B, L, *S)
         mask = batch["mask_step"]
         if self.reward_end.pair:
             rew, end, _ = self.reward_end(states[:, :-1], batch["action"][:, :-1], states[:, 1:])

@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE, DEBUG = ROOT / "configs" / "jedi.yaml", ROOT / "configs" / "debug.yaml"
 ABLATIONS = ROOT / "configs" / "ablations"
 PIXEL = {"model.method", "model.dynamics", "model.reward_end.pair", "model.reward_end.downsample", "model.reward_end.attention",
-         "model.actor_critic.encoder_channels", "model.actor_critic.encoder_downsample"}
+         "model.actor_critic.encoder_channels", "model.actor_critic.encoder_downsample",
+         "model.world_model_optim.dynamics.warmup_steps"}
 # variant -> (method in scores.json, the only config keys it may change)
 VARIANTS = {
     "pixel_diffusion": ("PixelDiffusion", PIXEL),

@@ -47,7 +47,7 @@ def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
     with (run / "csv" / "metrics.csv").open() as f:
         columns = set(next(csv.reader(f)))
     for column in ("world_model/loss", "reward_end/loss", "actor_critic/loss", "actor_critic/entropy",
-                   "actor_critic/imagined_return", "env/return", "env/steps", "env/collect_s", "time/epoch_s",
+                   "actor_critic/imagined_reward", "env/return", "env/steps", "env/collect_s", "time/epoch_s",
                    "lr/world_model", "lr/reward_end", "lr/actor_critic", "eval/mean_return"):
         assert column in columns, column
     scores = json.loads((run / "scores.json").read_text())

@@ -1,22 +1,27 @@
-"""Imagination: shapes, termination masking and returns, gradients only into the actor-critic."""
+"""Imagination as DIAMOND's stream: shapes, restarts after terminations and truncations, persistence, gradients."""
 
 import pytest
 import torch
 from torch import nn
 
 from jedi.actor_critic import ActorCritic, ActorCriticConfig
-from jedi.imagination import imagine
+from jedi.imagination import ImaginationStream, cycling_starts
+from jedi.models.returns import lambda_returns
 from jedi.world_model import RewardEndConfig, WorldModel
 from tests.models.tiny import random_batch, tiny_dynamics
 
 
 class FixedLogits(nn.Module):
-    """Stands in for R's head so the test decides what R predicts: always reward class +1 and termination."""
+    """Stands in for R's head so the test decides what R predicts: reward class +1, and termination or not."""
+
+    def __init__(self, terminate: bool) -> None:
+        super().__init__()
+        self.terminate = terminate
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
         out = torch.full((*h.shape[:-1], 5), -30.0)
         out[..., 2] = 30.0  # reward class 2 = +1
-        out[..., 4] = 30.0  # end class 1 = terminated
+        out[..., 4 if self.terminate else 3] = 30.0  # end class 1 = terminated, 0 = not
         return out + 0 * h[..., :1]
 
 
@@ -27,43 +32,73 @@ def models(horizon: int = 5) -> tuple[WorldModel, ActorCritic]:
     return wm, ac
 
 
-def test_shapes_of_an_imagined_batch():
+class CountingStarts:
+    """cycling_starts over a random batch, counting how many segments imagination asked for."""
+
+    def __init__(self, batch_size: int = 4, length: int = 4) -> None:
+        self.starts = cycling_starts(random_batch("actor_critic", batch_size, length))
+        self.given = 0
+
+    def __call__(self, n: int) -> dict:
+        self.given += n
+        return self.starts(n)
+
+
+def test_shapes_of_an_imagined_rollout():
     wm, ac = models()
-    traj = imagine(wm, ac.net, random_batch("actor_critic", 6, 4), horizon=5)
-    assert traj.logits.shape == (6, 5, 3) and traj.actions.shape == (6, 5) and traj.values.shape == (6, 6)
-    assert traj.reward.shape == traj.terminated.shape == traj.mask.shape == (6, 5)
+    traj = ImaginationStream(6, horizon=15).rollout(wm, ac.net, CountingStarts(6), steps=5)
+    assert traj.logits.shape == (6, 5, 3) and traj.actions.shape == traj.values.shape == traj.next_values.shape == (6, 5)
+    assert traj.reward.shape == traj.terminated.shape == traj.truncated.shape == (6, 5)
     assert set(traj.reward.unique().tolist()) <= {-1.0, 0.0, 1.0}
-    assert traj.mask[:, 0].all()
 
 
-def test_steps_after_an_imagined_termination_are_masked_and_not_bootstrapped():
+def test_a_terminated_row_restarts_from_a_new_segment_and_every_step_counts():
     wm, ac = models()
-    wm.reward_end.head = FixedLogits()
-    traj = imagine(wm, ac.net, random_batch("actor_critic", 4, 4), horizon=5)
+    wm.reward_end.head = FixedLogits(terminate=True)
+    starts = CountingStarts(4)
+    traj = ImaginationStream(4, horizon=15).rollout(wm, ac.net, starts, steps=5)
     assert traj.terminated.eq(1).all() and traj.reward.eq(1).all()
-    assert traj.mask[:, 0].all() and not traj.mask[:, 1:].any()
-    loss, logs = ac.loss(random_batch("actor_critic", 4, 4), wm)
-    assert logs["imagined_return"] == 1.0  # one rewarded step, then the episode is over
-    assert logs["imagined_lambda_return"] == 1.0  # G_0 = r_0: no bootstrap past a termination
+    assert starts.given == 4 + 4 * 5  # the first rows, then every row again after each of the 5 steps
+    returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values)
+    assert torch.equal(returns, torch.ones(4, 5))  # G_t = r_t: no bootstrap past a termination
+
+
+def test_episodes_are_truncated_at_the_horizon_and_carry_on_across_updates():
+    wm, ac = models()
+    wm.reward_end.head = FixedLogits(terminate=False)
+    stream, starts = ImaginationStream(2, horizon=3), CountingStarts(2)
+    first = stream.rollout(wm, ac.net, starts, steps=4)
+    assert first.truncated[:, 2].eq(1).all() and first.truncated.sum() == 2 and not first.terminated.any()
+    second = stream.rollout(wm, ac.net, starts, steps=4)  # lengths carry on: 1 after the first update, so 3 at step 1
+    assert second.truncated[:, 1].eq(1).all() and second.truncated.sum() == 2
+    assert starts.given == 2 + 2 + 2
+    returns = lambda_returns(first.reward, first.terminated, first.truncated, first.next_values, gamma=0.9)
+    torch.testing.assert_close(returns[:, 2], 1 + 0.9 * first.next_values[:, 2])  # a truncation bootstraps fully
 
 
 def test_the_actor_critic_loss_reaches_only_the_actor_critic():
     wm, ac = models()
-    loss, _ = ac.loss(random_batch("actor_critic", 4, 4), wm)
+    loss, _ = ac.loss(wm, CountingStarts(4), batch_size=4)
     loss.backward()
     assert all(p.grad is None for p in wm.parameters())
     assert ac.net.lstm.weight_ih.grad is not None and ac.net.value.weight.grad.abs().sum() > 0
 
 
-def test_segments_shorter_than_the_conditioning_are_refused():
+def test_a_restored_stream_continues_exactly():
+    wm, ac = models(horizon=3)
+    stream = ImaginationStream(3, horizon=3)
+    stream.rollout(wm, ac.net, cycling_starts(random_batch("actor_critic", 3, 4)), steps=2)
+    saved = stream.state_dict()
+    twin = ImaginationStream(3, horizon=3)
+    twin.load_state_dict(saved)
+    rng = torch.get_rng_state()
+    a = stream.rollout(wm, ac.net, cycling_starts(random_batch("actor_critic", 3, 4, seed=1)), steps=4)
+    torch.set_rng_state(rng)
+    b = twin.rollout(wm, ac.net, cycling_starts(random_batch("actor_critic", 3, 4, seed=1)), steps=4)
+    assert torch.equal(a.actions, b.actions) and torch.equal(a.values, b.values) and torch.equal(a.truncated, b.truncated)
+
+
+def test_starts_shorter_than_the_conditioning_are_refused():
     wm, ac = models()
     with pytest.raises(ValueError, match="at least 4 frames"):
-        imagine(wm, ac.net, random_batch("actor_critic", 2, 3), horizon=2)
-
-
-def test_a_segment_ending_on_a_final_frame_starts_no_rollout():
-    wm, ac = models()
-    batch = random_batch("actor_critic", 4, 4)
-    batch["mask_step"][1, -1] = False  # segment 1 ends on its episode's final observation
-    traj = imagine(wm, ac.net, batch, horizon=3)
-    assert not traj.mask[1].any() and traj.mask[[0, 2, 3], 0].all()
+        ImaginationStream(2, horizon=2).rollout(wm, ac.net, CountingStarts(2, length=3), steps=2)

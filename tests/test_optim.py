@@ -34,9 +34,9 @@ def test_the_encoder_learns_at_0_3x_the_rate_of_d_and_of_r():
 def test_the_encoders_first_adam_step_is_0_3x_the_denoisers():
     torch.manual_seed(0)
     wm = world_model()
-    optimizer, _ = component_optimizer(wm, wm.dynamics.denoiser.parameters(), OptimConfig(weight_decay=0.0, warmup_steps=1),
-                                       wm.dynamics.encoder_parameters(), 0.3)
     before = {n: p.detach().clone() for n, p in wm.named_parameters()}
+    optimizer, _ = component_optimizer(wm, wm.dynamics.denoiser.parameters(), OptimConfig(weight_decay=0.0, warmup_steps=0),
+                                       wm.dynamics.encoder_parameters(), 0.3)  # no warm-up: its first update has lr 0
     for p in wm.parameters():
         p.grad = torch.ones_like(p)
     optimizer.step()
@@ -54,6 +54,8 @@ def test_no_weight_decay_on_biases_norms_and_embeddings():
     assert id(named["dynamics.denoiser.condition.act_emb.weight"]) in skip
     assert id(named["dynamics.denoiser.norm_out.weight"]) in skip
     assert id(named["dynamics.denoiser.conv_in.weight"]) not in skip
+    assert id(named["reward_end.lstm.bias_ih_l0"]) in skip and id(named["reward_end.lstm.bias_hh_l0"]) in skip  # "bias" in name
+    assert id(named["reward_end.lstm.weight_hh_l0"]) not in skip
     optimizer, _ = wm.make_optimizers()["world_model"]
     decay = {g["weight_decay"] for g in optimizer.param_groups if any(id(p) == id(named["dynamics.denoiser.conv_in.weight"])
                                                                        for p in g["params"])}
@@ -69,7 +71,7 @@ def test_linear_warmup_reaches_the_base_rate_after_its_steps():
         lrs.append(optimizer.param_groups[0]["lr"])
         optimizer.step()
         schedule.step()
-    assert lrs == pytest.approx([0.25e-4, 0.5e-4, 0.75e-4, 1e-4, 1e-4, 1e-4])
+    assert lrs == pytest.approx([0.0, 0.25e-4, 0.5e-4, 0.75e-4, 1e-4, 1e-4])  # DIAMOND's get_lr_sched: step / N
 
 
 def test_paper_defaults_for_each_component():

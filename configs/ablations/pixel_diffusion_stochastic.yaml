@@ -17,6 +17,8 @@ model:
       random_switch: 1.0
       s_churn: 1.0
   reward_end: {channels: 32, depths: [2, 2, 2, 2], cond_dim: 128, lstm_dim: 512, pair: true, downsample: true, attention: true}
+  world_model_optim:
+    dynamics: {warmup_steps: 100}   # DIAMOND's D warm-up (1000 is JEDI's change)
   actor_critic:
     encoder_channels: [32, 32, 64, 64]
     encoder_downsample: [true, true, true, true]

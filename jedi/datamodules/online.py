@@ -32,8 +32,11 @@ class Phase:
     beyond_end: bool = False
 
 
+IMAGINATION = "actor_critic"  # its loss draws the segments imagined episodes start from itself, n at a time
+
+
 def diamond_phases() -> dict[str, Phase]:
-    """DIAMOND's three phases: D on 4+1+1 frames, R on burn-in 4 + horizon 15, the actor-critic's burn-in 4."""
+    """DIAMOND's three phases: D on 4+1+1 frames, R on burn-in 4 + horizon 15, imagination starting from 4 frames."""
     return {
         "world_model": Phase(segment_length=6, first_epoch_steps=10_000, beyond_end=False),
         "reward_end": Phase(segment_length=19, first_epoch_steps=10_000, beyond_end=True),
@@ -51,7 +54,11 @@ def segments_to_batch(phase: str, segments: Segments) -> dict[str, Any]:
 
 
 class PhaseBatches(IterableDataset):
-    """One epoch of batches: every batch of the first phase, then of the second, ... sampled when drawn."""
+    """One epoch of batches: every batch of the first phase, then of the second, ... sampled when drawn.
+
+    The imagination phase's batches are only its tag and batch size: its loss restarts imagined episodes from
+    segments it samples itself (`OnlineReplayDataModule.sample`), as many as episodes end.
+    """
 
     def __init__(self, datamodule: OnlineReplayDataModule) -> None:
         self.datamodule = datamodule
@@ -63,7 +70,7 @@ class PhaseBatches(IterableDataset):
         dm = self.datamodule
         for phase, count in dm.schedule().items():
             for _ in range(count):
-                yield dm.sample(phase)
+                yield {"phase": phase, "batch_size": dm.phases[phase].batch_size} if phase == IMAGINATION else dm.sample(phase)
 
 
 class OnlineReplayDataModule(L.LightningDataModule):
@@ -107,11 +114,11 @@ class OnlineReplayDataModule(L.LightningDataModule):
         first = self.trainer is None or self.trainer.current_epoch == 0
         return {name: p.first_epoch_steps if first else p.steps_per_epoch for name, p in self.phases.items()}
 
-    def sample(self, phase: str) -> dict[str, Any]:
-        """One batch of the phase's segments, drawn now from everything collected so far."""
+    def sample(self, phase: str, batch_size: int | None = None) -> dict[str, Any]:
+        """A batch of the phase's segments (`batch_size`, default the phase's), drawn now from everything collected."""
         p = self.phases[phase]
-        segments = sample_segments(self.replay, self.rng, p.batch_size, p.segment_length, beyond_end=p.beyond_end,
-                                   recency=self.recency)
+        segments = sample_segments(self.replay, self.rng, batch_size or p.batch_size, p.segment_length,
+                                   beyond_end=p.beyond_end, recency=self.recency)
         return segments_to_batch(phase, segments)
 
     def train_dataloader(self) -> DataLoader:

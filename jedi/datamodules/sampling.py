@@ -58,19 +58,25 @@ def sample_segments(
     """A batch of segments, each containing a uniformly drawn step of a recency-weighted episode.
 
     The segment's position around that step is uniform; with `beyond_end` it may run past the episode's
-    final observation (padding after the end), else it stops at it at the latest (padding only before the
-    start), as DIAMOND's `can_sample_beyond_end`.
+    last step (padding after the end, the final observation included where the episode has one), else it ends
+    at the observation of the episode's last step at the latest, so every frame is one a step was taken from
+    (padding only before the start): DIAMOND's `BatchSampler` with and without `can_sample_beyond_end`, whose
+    episodes hold the observations of their steps and keep the final one aside.
     """
-    lengths = replay.lengths  # (n_episodes,)
+    episodes, start = draw_segments(replay.lengths, rng, batch_size, length, beyond_end=beyond_end, recency=recency)
+    return gather_segments(replay, episodes, start, length)
+
+
+def draw_segments(lengths: np.ndarray, rng: np.random.Generator, batch_size: int, length: int, *, beyond_end: bool = False,
+                  recency: tuple[float, ...] | None = DIAMOND_RECENCY) -> tuple[np.ndarray, np.ndarray]:
+    """Where `sample_segments` takes its segments: episode ids (B,) and first observation indices (B,)."""
     episodes = rng.choice(len(lengths), size=batch_size, p=episode_weights(lengths, recency))  # (B,)
     ep_len = lengths[episodes]  # (B,)
     t = (rng.random(batch_size) * ep_len).astype(np.int64)  # (B,) a step of each episode
     offset = rng.integers(0, length, size=batch_size)  # (B,)
     if beyond_end:
-        start = t - offset
-    else:
-        start = np.minimum(ep_len + 1, t + 1 + offset) - length  # obs index ep_len (final obs) may end it
-    return gather_segments(replay, episodes, start, length)
+        return episodes, t - offset
+    return episodes, np.minimum(ep_len, t + 1 + offset) - length  # the last frame is at most obs index ep_len - 1
 
 
 def gather_segments(replay: EpisodeReplay, episodes: np.ndarray, start: np.ndarray, length: int) -> Segments:

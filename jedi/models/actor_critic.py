@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from jedi.models.blocks import init_lstm
+
 CellState = tuple[torch.Tensor, torch.Tensor]  # (h, c), each (B, lstm_dim)
 
 
@@ -20,6 +22,7 @@ class ActorCriticNet(nn.Module):
         for head in (self.policy, self.value):
             nn.init.zeros_(head.weight)
             nn.init.zeros_(head.bias)
+        init_lstm(self.lstm)
         self.lstm_dim = lstm_dim
 
     def initial_state(self, batch: int, device: torch.device | str) -> CellState:

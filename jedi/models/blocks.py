@@ -52,7 +52,8 @@ class AdaGroupNorm(nn.Module):
 class SelfAttention2d(nn.Module):
     """Multi-head self-attention over the H x W positions (head dim 8), zero-initialised output projection.
 
-    As in DIAMOND's code, the residual is added to the normalised input, not to the input itself.
+    As in DIAMOND's code, the residual is added to the normalised input, not to the input itself, and the
+    attention is computed as softmax(q k^T / sqrt(d)) v in that order of operations (DIAMOND's numbers).
     """
 
     def __init__(self, channels: int, head_dim: int = ATTN_HEAD_DIM) -> None:
@@ -71,8 +72,9 @@ class SelfAttention2d(nn.Module):
         b, c, h, w = x.shape
         x = self.norm(x)
         qkv = self.qkv(x).view(b, 3 * self.heads, c // self.heads, h * w).transpose(2, 3)  # (B, 3 heads, HW, C/heads)
-        q, k, v = qkv.chunk(3, dim=1)  # (B, heads, HW, C/heads) each
-        y = nn.functional.scaled_dot_product_attention(q, k, v)  # (B, heads, HW, C/heads)
+        q, k, v = qkv.contiguous().chunk(3, dim=1)  # (B, heads, HW, C/heads) each
+        att = (q @ k.transpose(-2, -1)) / math.sqrt(k.shape[-1])  # (B, heads, HW, HW)
+        y = att.softmax(dim=-1) @ v  # (B, heads, HW, C/heads)
         return x + self.out(y.transpose(2, 3).reshape(b, c, h, w))
 
 
@@ -102,7 +104,7 @@ class Upsample(nn.Module):
 
 
 class ResBlock(nn.Module):
-    """AdaGN -> SiLU -> conv3x3 -> AdaGN -> SiLU -> conv3x3 (zero-initialised), plus the (projected) input.
+    """AdaGN -> SiLU -> conv3x3 -> AdaGN -> SiLU -> conv3x3 (zero-initialised weight), plus the (projected) input.
 
     `attention=True` follows the block with self-attention (DIAMOND's UNet middle and R's last blocks).
     """
@@ -114,7 +116,6 @@ class ResBlock(nn.Module):
         self.norm2 = AdaGroupNorm(out_channels, cond_dim)
         self.conv2 = conv3x3(out_channels, out_channels)
         nn.init.zeros_(self.conv2.weight)
-        nn.init.zeros_(self.conv2.bias)
         self.skip = nn.Identity() if in_channels == out_channels else nn.Conv2d(in_channels, out_channels, 1)
         self.attention = SelfAttention2d(out_channels) if attention else nn.Identity()
 
@@ -138,3 +139,17 @@ class FourierFeatures(nn.Module):
         """(B,) -> (B, dim)."""
         f = 2 * math.pi * x[:, None] @ self.weight  # (B, dim / 2)
         return torch.cat([f.cos(), f.sin()], dim=-1)
+
+
+def init_lstm(lstm: nn.LSTM | nn.LSTMCell) -> None:
+    """DIAMOND's LSTM init: Xavier-uniform input weights, orthogonal recurrent weights, zero biases, forget bias 1."""
+    for name, p in lstm.named_parameters():
+        if "weight_ih" in name:
+            nn.init.xavier_uniform_(p.data)
+        elif "weight_hh" in name:
+            nn.init.orthogonal_(p.data)
+        elif "bias" in name:
+            p.data.zero_()
+            if "bias_ih" in name:
+                n = p.shape[0]
+                p.data[n // 4:n // 2] = 1.0  # the forget gate's slice of (input, forget, cell, output)

@@ -2,7 +2,8 @@
 
 Preconditioning (c_in, c_skip, c_out, c_noise), the training sigma distribution, the Karras sigma schedule and
 the Euler / Heun samplers with S_churn. Names follow the paper: the network F_x is wrapped into the denoiser
-D_x(x; sigma) = c_skip(sigma) * x + c_out(sigma) * F_x(c_in(sigma) * x; c_noise(sigma)).
+D_x(x; sigma) = c_skip(sigma) * x + c_out(sigma) * F_x(c_in(sigma) * x; c_noise(sigma)). Every formula is
+written in the order of operations of DIAMOND's `Denoiser` and `DiffusionSampler`, so the numbers match its code.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import torch
 
@@ -27,8 +29,8 @@ class EDMPrecond:
         return self.sigma_data**2 / (sigma**2 + self.sigma_data**2)
 
     def c_out(self, sigma: torch.Tensor) -> torch.Tensor:
-        """sigma * sigma_d / sqrt(sigma^2 + sigma_d^2)."""
-        return sigma * self.sigma_data / (sigma**2 + self.sigma_data**2).sqrt()
+        """sigma * sigma_d / sqrt(sigma^2 + sigma_d^2), computed as sigma * sqrt(c_skip) (DIAMOND)."""
+        return sigma * self.c_skip(sigma).sqrt()
 
     def c_in(self, sigma: torch.Tensor) -> torch.Tensor:
         """1 / sqrt(sigma^2 + sigma_d^2)."""
@@ -54,8 +56,6 @@ class TrainingNoise:
 
     DIAMOND's offset noise: x_sigma = x0 + offset_noise * per-channel eps + sigma * eps, preconditioned at the
     total noise level sqrt(sigma^2 + offset_noise^2) (`total_sigma`), in training and in sampling alike.
-    `offset_by_sigma` is this project's earlier form, not DIAMOND's: the offset scaled by sigma and the
-    preconditioning at sigma (the Catch runs in docs/catch.md before 2026-12-15 were measured with it).
     """
 
     p_mean: float = -0.4
@@ -63,7 +63,6 @@ class TrainingNoise:
     sigma_min: float = 2e-3
     sigma_max: float = 20.0
     offset_noise: float = 0.3
-    offset_by_sigma: bool = False
 
     def sample_sigma(self, n: int, device: torch.device | str = "cpu", generator: torch.Generator | None = None) -> torch.Tensor:
         """(n,) training noise levels."""
@@ -71,30 +70,41 @@ class TrainingNoise:
         return log_sigma.exp().clamp(self.sigma_min, self.sigma_max)
 
     def add_noise(self, x0: torch.Tensor, sigma: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """x_sigma = x0 + offset_noise * per-channel eps + sigma * eps; x0: (B, C, H, W), sigma: (B,)."""
-        eps = torch.randn(x0.shape, device=x0.device, generator=generator)  # (B, C, H, W)
+        """x_sigma = x0 + offset_noise * per-channel eps + sigma * eps; x0: (B, C, H, W), sigma: (B,).
+
+        The offset is drawn before eps, as DIAMOND's `apply_noise` draws them, so a seeded run draws its numbers.
+        """
         offset = self.offset_noise * torch.randn((*x0.shape[:2], 1, 1), device=x0.device, generator=generator)  # (B, C, 1, 1)
-        s = sigma.view(-1, 1, 1, 1)
-        return x0 + s * (eps + offset) if self.offset_by_sigma else x0 + offset + s * eps
+        eps = torch.randn(x0.shape, device=x0.device, generator=generator)  # (B, C, H, W)
+        return x0 + offset + eps * sigma.view(-1, 1, 1, 1)
 
     def total_sigma(self, sigma: torch.Tensor) -> torch.Tensor:
-        """The noise level the preconditioning sees: sqrt(sigma^2 + offset_noise^2) (sigma with offset_by_sigma)."""
-        return sigma if self.offset_by_sigma else (sigma**2 + self.offset_noise**2).sqrt()
+        """The noise level the preconditioning sees: sqrt(sigma^2 + offset_noise^2)."""
+        return (sigma**2 + self.offset_noise**2).sqrt()
 
 
 def karras_sigmas(num_steps: int, sigma_min: float = 2e-3, sigma_max: float = 5.0, rho: float = 7.0) -> torch.Tensor:
     """The Karras schedule from sigma_max down to sigma_min in `num_steps` levels, then 0: (num_steps + 1,)."""
     if num_steps < 1:
         raise ValueError(f"num_steps must be >= 1, got {num_steps}")
-    ramp = torch.linspace(0, 1, num_steps, dtype=torch.float64)  # (num_steps,)
+    ramp = torch.linspace(0, 1, num_steps)  # (num_steps,) float32, as DIAMOND's build_sigmas
     inv_rho_min, inv_rho_max = sigma_min ** (1 / rho), sigma_max ** (1 / rho)
     sigmas = (inv_rho_max + ramp * (inv_rho_min - inv_rho_max)) ** rho  # (num_steps,)
-    return torch.cat([sigmas, sigmas.new_zeros(1)]).float()
+    return torch.cat([sigmas, sigmas.new_zeros(1)])
+
+
+SamplerForm = Literal["diamond", "edm"]
 
 
 @dataclass(frozen=True)
 class Sampler:
-    """EDM's stochastic sampler (Algorithm 2) with Euler or Heun steps; S_churn = 0 makes it deterministic."""
+    """The Euler / Heun sampler with S_churn of DIAMOND's `DiffusionSampler` (default) or of EDM's Algorithm 2.
+
+    `form="diamond"`, what the paper ran: sampling starts from unscaled N(0, 1) noise, and with churn the
+    denoiser is called at sigma while the Euler slope divides by sigma_hat = sigma (1 + gamma).
+    `form="edm"`, the textbook: N(0, sigma_max^2) start, the denoiser called at sigma_hat. With S_churn = 0 the
+    two differ only in the start's scale. The schedule ends with sigma = 0, so the last step returns D's estimate.
+    """
 
     num_steps: int = 3
     sigma_min: float = 2e-3
@@ -105,29 +115,38 @@ class Sampler:
     s_tmin: float = 0.0
     s_tmax: float = math.inf
     s_noise: float = 1.0
+    form: SamplerForm = "diamond"
 
-    def sample(self, denoise: Denoise, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Denoise pure noise x (already scaled by sigma_max) to a sample; denoise(x, sigma (B,)) -> D_x."""
+    def __post_init__(self) -> None:
         if self.order not in (1, 2):
             raise ValueError(f"order must be 1 (Euler) or 2 (Heun), got {self.order}")
+        if self.form not in ("diamond", "edm"):
+            raise ValueError(f"sampler form must be 'diamond' or 'edm', got {self.form!r}")
+
+    def sample(self, denoise: Denoise, x: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Denoise the starting noise x (`initial_noise`) to a sample; denoise(x, sigma (B,)) -> D_x."""
         sigmas = karras_sigmas(self.num_steps, self.sigma_min, self.sigma_max, self.rho).to(x.device)  # (num_steps + 1,)
         gamma_max = min(self.s_churn / self.num_steps, math.sqrt(2) - 1)
         batch = x.shape[0]
         for sigma, sigma_next in zip(sigmas[:-1], sigmas[1:], strict=True):
             gamma = gamma_max if self.s_tmin <= sigma <= self.s_tmax else 0.0
-            sigma_hat = sigma * (1 + gamma)
+            sigma_hat = sigma * (gamma + 1)
             if gamma > 0:
                 eps = torch.randn(x.shape, device=x.device, generator=generator) * self.s_noise
-                x = x + eps * (sigma_hat**2 - sigma**2).sqrt()
-            d = (x - denoise(x, sigma_hat.expand(batch))) / sigma_hat
-            x_next = x + (sigma_next - sigma_hat) * d
-            if self.order == 2 and sigma_next > 0:
-                d_next = (x_next - denoise(x_next, sigma_next.expand(batch))) / sigma_next
-                x_next = x + (sigma_next - sigma_hat) * (d + d_next) / 2
-            x = x_next
+                x = x + eps * (sigma_hat**2 - sigma**2) ** 0.5
+            sigma_call = sigma if self.form == "diamond" else sigma_hat
+            d = (x - denoise(x, sigma_call.expand(batch))) / sigma_hat
+            dt = sigma_next - sigma_hat
+            if self.order == 1 or sigma_next == 0:
+                x = x + d * dt
+            else:
+                x_2 = x + d * dt
+                d_2 = (x_2 - denoise(x_2, sigma_next.expand(batch))) / sigma_next
+                x = x + (d + d_2) / 2 * dt
         return x
 
     def initial_noise(self, shape: tuple[int, ...], device: torch.device | str = "cpu",
                       generator: torch.Generator | None = None) -> torch.Tensor:
-        """Gaussian noise at sigma_max, the sampler's starting point."""
-        return torch.randn(shape, device=device, generator=generator) * self.sigma_max
+        """The sampler's starting point: N(0, 1) noise (DIAMOND), or N(0, sigma_max^2) with `form="edm"`."""
+        x = torch.randn(shape, device=device, generator=generator)
+        return x if self.form == "diamond" else x * self.sigma_max

@@ -13,9 +13,13 @@ def soft_clamp(z: torch.Tensor, s: float) -> torch.Tensor:
     return s * torch.tanh(z / s)
 
 
-def to_pixels(obs: torch.Tensor) -> torch.Tensor:
-    """uint8 frames in [0, 255] -> float pixels in [-1, 1], same shape."""
-    return obs.float().div(255).mul(2).sub(1)
+def to_pixels(obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """uint8 frames (B, L, 3, H, W) in [0, 255] -> float pixels in [-1, 1]; padding (mask (B, L) false) -> 0.
+
+    Padded frames are mid-gray, 0 in [-1, 1], as DIAMOND zero-pads segments of frames held in [-1, 1].
+    """
+    pixels = obs.float().div(255).mul(2).sub(1)
+    return pixels if mask is None else pixels * mask[(...,) + (None,) * (obs.dim() - mask.dim())]
 
 
 class Encoder(nn.Module):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from jedi.models.blocks import Downsample, ResBlock, conv3x3
+from jedi.models.blocks import Downsample, ResBlock, conv3x3, init_lstm
 
 LSTMState = tuple[torch.Tensor, torch.Tensor]  # (h, c), each (1, B, hidden)
 
@@ -14,8 +14,8 @@ class RewardEndModel(nn.Module):
     """Logits of the reward class {-1, 0, 1} and of termination for each step of a latent sequence.
 
     `pair=False` (the paper's algorithm) reads (z_t, a_t); `pair=True` (DIAMOND's) reads (z_t, z_{t+1}, a_t).
-    `depths[i]` residual blocks per level; DIAMOND's pixel R also halves the resolution between levels
-    (`downsample`) and ends with two self-attention blocks (`attention`).
+    `depths[i]` residual blocks per level, then two self-attention residual blocks (`attention`, DIAMOND's and
+    the paper's); DIAMOND's pixel R also halves the resolution between levels (`downsample`), which the paper removes.
     """
 
     def __init__(
@@ -28,23 +28,21 @@ class RewardEndModel(nn.Module):
         lstm_dim: int = 512,
         pair: bool = False,
         downsample: bool = False,
-        attention: bool = False,
+        attention: bool = True,
     ) -> None:
         super().__init__()
         c, h, w = state_shape
         self.pair = pair
         self.act_emb = nn.Embedding(num_actions, cond_dim)
         self.conv_in = conv3x3(2 * c if pair else c, channels)
-        layers: list[nn.Module] = []
-        for level, depth in enumerate(depths):
-            if downsample and level > 0:
-                layers.append(Downsample(channels))
-            layers += [ResBlock(channels, channels, cond_dim) for _ in range(depth)]
-        layers += [ResBlock(channels, channels, cond_dim, attention=True) for _ in range(2 if attention else 0)]
-        self.blocks = nn.ModuleList(layers)
+        self.downsamples = nn.ModuleList(Downsample(channels) if downsample and level else nn.Identity()
+                                         for level in range(len(depths)))
+        self.levels = nn.ModuleList(nn.ModuleList(ResBlock(channels, channels, cond_dim) for _ in range(depth)) for depth in depths)
+        self.attention = nn.ModuleList(ResBlock(channels, channels, cond_dim, attention=True) for _ in range(2 * attention))
         shrink = 2 ** (len(depths) - 1) if downsample else 1
         self.lstm = nn.LSTM(channels * (h // shrink) * (w // shrink), lstm_dim, batch_first=True)
         self.head = nn.Sequential(nn.Linear(lstm_dim, lstm_dim), nn.SiLU(), nn.Linear(lstm_dim, 3 + 2, bias=False))
+        init_lstm(self.lstm)
 
     def forward(
         self, z: torch.Tensor, actions: torch.Tensor, z_next: torch.Tensor | None = None, state: LSTMState | None = None
@@ -54,8 +52,12 @@ class RewardEndModel(nn.Module):
         x = torch.cat([z, z_next], dim=2) if self.pair else z  # (B, T, C', H, W)
         cond = self.act_emb(actions).flatten(0, 1)  # (B T, cond_dim)
         x = self.conv_in(x.flatten(0, 1))  # (B T, channels, H, W)
-        for block in self.blocks:
-            x = block(x, cond) if isinstance(block, ResBlock) else block(x)  # (B T, channels, H', W')
+        for down, level in zip(self.downsamples, self.levels, strict=True):
+            x = down(x)  # (B T, channels, H', W')
+            for block in level:
+                x = block(x, cond)
+        for block in self.attention:
+            x = block(x, cond)
         out, state = self.lstm(x.reshape(b, t, -1), state)  # (B, T, lstm_dim)
         logits = self.head(out)  # (B, T, 5)
         return logits[..., :3], logits[..., 3:], state

@@ -65,6 +65,17 @@ def test_every_segment_contains_a_real_step_and_respects_beyond_end(replay, beyo
     assert (~s.mask_obs[:, 0]).any()  # padding before the start happens either way (short episodes)
 
 
+def test_without_beyond_end_every_frame_is_one_a_step_was_taken_from(replay):
+    # DIAMOND's episodes hold the observations of their steps (the final one aside): D's targets and the frames
+    # imagination starts from are never an episode's final observation
+    s = sample_segments(replay, np.random.default_rng(2), 4096, 6)
+    np.testing.assert_array_equal(s.mask_obs, s.mask_step)
+    assert s.mask_step[:, -1].all()
+    last = s.obs[:, -1, 0, 0, 1]  # channel 1 holds the observation's index within its episode
+    ends = replay.lengths[s.obs[:, -1, 0, 0, 0] - 1] - 1  # the index of each episode's last step
+    assert (last <= ends).all() and (last == ends).any()
+
+
 def test_seeded_sampling_is_deterministic(replay):
     a = sample_segments(replay, np.random.default_rng(7), 32, 19, beyond_end=True)
     b = sample_segments(replay, np.random.default_rng(7), 32, 19, beyond_end=True)

@@ -7,7 +7,7 @@ from jedi.models.dynamics import LatentDiffusion, LatentDiffusionDecoder, Latent
 from jedi.models.dynamics.pixel_diffusion import quantize
 from tests.models.tiny import FRAME, random_batch, randomize_output_layer
 
-TINY = {"encoder_channels": (8, 4), "encoder_downsample": (True, False), "channels": 16, "cond_dim": 16, "frame_size": FRAME}
+TINY = {"encoder_channels": (8, 4), "encoder_downsample": (True, False), "channels": (16,), "cond_dim": 16, "frame_size": FRAME}
 
 
 def encoder_grad(d: LatentDiffusion, batch: dict, seed: int = 0) -> torch.Tensor:

@@ -1,4 +1,4 @@
-"""The REINFORCE loss: its sign, the detached advantage, the value target, the entropy bonus, masking."""
+"""The REINFORCE loss: its sign, the detached advantage, the value target, the entropy bonus, means over B x T."""
 
 import torch
 
@@ -9,29 +9,29 @@ def setup(advantage_sign: float):
     logits = torch.zeros(1, 1, 3, requires_grad=True)
     values = torch.zeros(1, 1, requires_grad=True)
     returns = torch.full((1, 1), advantage_sign, requires_grad=True)
-    return logits, torch.tensor([[1]]), values, returns, torch.ones(1, 1, dtype=torch.bool)
+    return logits, torch.tensor([[1]]), values, returns
 
 
 def test_a_positive_advantage_makes_the_action_more_likely_and_a_negative_one_less():
     for sign in (1.0, -1.0):
-        logits, actions, values, returns, mask = setup(sign)
-        loss, _ = actor_critic_loss(logits, actions, values, returns, mask, entropy_weight=0.0, value_weight=0.0)
+        logits, actions, values, returns = setup(sign)
+        loss, _ = actor_critic_loss(logits, actions, values, returns, entropy_weight=0.0, value_weight=0.0)
         loss.backward()
         step = -logits.grad[0, 0]  # a gradient-descent step on the logits
         assert (step[1] > 0) == (sign > 0) and (step[0] < 0) == (sign > 0)
 
 
 def test_the_advantage_is_detached_and_returns_are_targets_only():
-    logits, actions, values, returns, mask = setup(1.0)
-    loss, _ = actor_critic_loss(logits, actions, values, returns, mask, entropy_weight=0.0, value_weight=0.0)
+    logits, actions, values, returns = setup(1.0)
+    loss, _ = actor_critic_loss(logits, actions, values, returns, entropy_weight=0.0, value_weight=0.0)
     loss.backward()
     assert values.grad is None or torch.all(values.grad == 0)  # the policy term does not train the critic
     assert returns.grad is None
 
 
 def test_the_value_loss_pulls_values_toward_the_returns():
-    logits, actions, values, returns, mask = setup(2.0)
-    loss, logs = actor_critic_loss(logits, actions, values, returns, mask, entropy_weight=0.0)
+    logits, actions, values, returns = setup(2.0)
+    loss, logs = actor_critic_loss(logits, actions, values, returns, entropy_weight=0.0)
     loss.backward()
     assert logs["loss_value"] == 4.0 and values.grad.item() == -4.0  # d/dV (V - G)^2 at V=0, G=2
     assert returns.grad is None
@@ -40,17 +40,17 @@ def test_the_value_loss_pulls_values_toward_the_returns():
 def test_the_entropy_bonus_pushes_toward_uniform():
     logits = torch.tensor([[[2.0, 0.0, -1.0]]], requires_grad=True)
     loss, logs = actor_critic_loss(logits, torch.tensor([[0]]), torch.zeros(1, 1), torch.zeros(1, 1),
-                                   torch.ones(1, 1, dtype=torch.bool), entropy_weight=1.0, value_weight=0.0)
+                                   entropy_weight=1.0, value_weight=0.0)
     loss.backward()  # zero advantage: only the entropy term has a gradient
     assert -logits.grad[0, 0, 0] < 0 and -logits.grad[0, 0, 2] > 0  # the likeliest action loses mass
 
 
-def test_masked_positions_contribute_nothing():
-    logits = torch.randn(1, 2, 3, requires_grad=True)
+def test_every_imagined_step_counts_equally_in_the_means():
+    logits = torch.zeros(1, 2, 3, requires_grad=True)
     values = torch.zeros(1, 2, requires_grad=True)
-    returns = torch.tensor([[1.0, 100.0]])
-    mask = torch.tensor([[True, False]])
-    loss, logs = actor_critic_loss(logits, torch.tensor([[0, 1]]), values, returns, mask)
+    returns = torch.tensor([[1.0, 3.0]])
+    loss, logs = actor_critic_loss(logits, torch.tensor([[0, 1]]), values, returns, entropy_weight=0.0, value_weight=0.5)
     loss.backward()
-    assert torch.all(logits.grad[0, 1] == 0) and values.grad[0, 1] == 0
-    assert logs["loss_value"] == 1.0
+    assert logs["loss_value"] == 0.5 * (1 + 9) / 2  # weighted MSE over both steps (DIAMOND's F.mse_loss)
+    torch.testing.assert_close(values.grad, torch.tensor([[-0.5, -1.5]]))  # 0.5 * 2 (V - G) / 2
+    torch.testing.assert_close(logits.grad[0, 1], 3 * logits.grad[0, 0][[1, 0, 2]])  # advantages 1 and 3

@@ -39,6 +39,12 @@ def test_to_pixels_range():
     assert x.tolist() == [-1.0, 1.0]
 
 
+def test_padded_frames_are_mid_gray_as_diamonds_zero_padding():
+    obs = torch.zeros(1, 3, 3, 2, 2, dtype=torch.uint8)  # three black frames, the first one padding
+    x = to_pixels(obs, torch.tensor([[False, True, True]]))
+    assert x[0, 0].eq(0).all() and x[0, 1:].eq(-1).all()
+
+
 def test_group_norm_groups_follow_diamond():
     assert group_norm(16).num_groups == 1 and group_norm(64).num_groups == 2 and group_norm(160).num_groups == 5
 
@@ -56,10 +62,10 @@ def test_adagn_with_zero_conditioning_weights_is_a_plain_group_norm():
     torch.testing.assert_close(ada(x, torch.randn(2, 8)), torch.nn.functional.group_norm(x, 2, eps=1e-5))
 
 
-def test_res_block_starts_as_the_identity():
-    block = ResBlock(64, 64, 16)
+def test_res_block_starts_as_the_identity_plus_its_last_convs_bias():
+    block = ResBlock(64, 64, 16)  # DIAMOND zero-initialises the last conv's weight, not its bias
     x = torch.randn(2, 64, 8, 8)
-    torch.testing.assert_close(block(x, torch.randn(2, 16)), x)
+    torch.testing.assert_close(block(x, torch.randn(2, 16)), x + block.conv2.bias[:, None, None])
 
 
 def test_fourier_features_are_fixed_and_saved():

@@ -74,9 +74,15 @@ def test_offset_noise_is_diamonds_a_fixed_std_per_channel_not_scaled_by_sigma():
     sigma = torch.full((4000,), 0.01)
     diamond = TrainingNoise(offset_noise=0.3).add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
     assert diamond.mean(dim=(2, 3)).var().item() == pytest.approx(0.09, rel=0.1)  # x + 0.3 eps_c + sigma eps
-    scaled = TrainingNoise(offset_noise=0.3, offset_by_sigma=True)
-    x = scaled.add_noise(x0, sigma, generator=torch.Generator().manual_seed(0))
-    assert x.mean(dim=(2, 3)).var().item() == pytest.approx(0.01**2 * (0.09 + 1 / 64), rel=0.1)  # x + sigma (eps + 0.3 eps_c)
+    assert diamond.var().item() == pytest.approx(0.09 + 0.01**2, rel=0.1)
+
+
+def test_the_offset_is_drawn_before_the_noise_as_diamond_draws_them():
+    x0, sigma = torch.zeros(3, 2, 4, 4), torch.full((3,), 0.5)
+    x = TrainingNoise(offset_noise=0.3).add_noise(x0, sigma, generator=torch.Generator().manual_seed(7))
+    g = torch.Generator().manual_seed(7)
+    offset = 0.3 * torch.randn(3, 2, 1, 1, generator=g)
+    torch.testing.assert_close(x, offset + 0.5 * torch.randn(3, 2, 4, 4, generator=g))
 
 
 @pytest.mark.parametrize("sigma", [0.01, 0.5, 3.0])
@@ -96,7 +102,8 @@ def test_the_f_target_has_unit_variance_at_the_total_noise_level(sigma):
 def test_karras_schedule():
     s = karras_sigmas(3, 2e-3, 5.0, 7.0)
     assert s.shape == (4,) and s[-1] == 0
-    assert s[0].item() == pytest.approx(5.0) and s[-2].item() == pytest.approx(2e-3)
+    assert s[0].item() == pytest.approx(5.0, rel=1e-6) and s[-2].item() == pytest.approx(2e-3, rel=1e-5)
+    assert s.dtype == torch.float32  # computed in float32, as DIAMOND's build_sigmas
     assert torch.all(s[:-1] > s[1:])
     mid = ((5.0 ** (1 / 7) + 0.5 * (2e-3 ** (1 / 7) - 5.0 ** (1 / 7))) ** 7)
     assert s[1].item() == pytest.approx(mid, rel=1e-5)
@@ -116,7 +123,7 @@ def test_sampling_a_gaussian_with_its_ideal_denoiser_recovers_its_scale():
     def ideal(x, sigma):  # E[x0 | x_sigma] for x0 ~ N(0, sigma_data^2)
         return x * sigma_data**2 / (sigma.view(-1, 1) ** 2 + sigma_data**2)
 
-    sampler = Sampler(num_steps=32, order=2, sigma_max=80.0)
+    sampler = Sampler(num_steps=32, order=2, sigma_max=80.0, form="edm")  # EDM's start: N(0, sigma_max^2)
     g = torch.Generator().manual_seed(0)
     x = sampler.sample(ideal, sampler.initial_noise((20_000, 8), generator=g), generator=g)
     expected = sigma_data * 80 / math.sqrt(80**2 + sigma_data**2)  # the noise at sigma_max is not pure data scale
@@ -133,3 +140,44 @@ def test_churn_adds_seeded_noise():
     churn_b = Sampler(num_steps=3, s_churn=1.0).sample(denoise, start.clone(), generator=torch.Generator().manual_seed(1))
     assert not torch.allclose(plain, churn_a)
     torch.testing.assert_close(churn_a, churn_b)
+
+
+def test_diamonds_sampler_starts_from_unit_noise_and_edms_from_sigma_max():
+    g = torch.Generator().manual_seed(0)
+    diamond, edm = Sampler(sigma_max=5.0).initial_noise((50_000,), generator=g), Sampler(form="edm").initial_noise((50_000,))
+    assert diamond.std().item() == pytest.approx(1.0, rel=0.02) and edm.std().item() == pytest.approx(5.0, rel=0.02)
+
+
+@pytest.mark.parametrize("form", ["diamond", "edm"])
+def test_with_churn_diamond_calls_d_at_sigma_and_edm_at_sigma_hat(form):
+    calls = []
+
+    def denoise(x, sigma):
+        calls.append(sigma[0].item())
+        return torch.zeros_like(x)
+
+    x = torch.ones(2, 3)
+    out = Sampler(num_steps=3, s_churn=1.0, form=form).sample(denoise, x.clone(), generator=torch.Generator().manual_seed(0))
+    levels = karras_sigmas(3).tolist()[:-1]
+    gamma = 1 / 3  # min(S_churn / steps, sqrt 2 - 1)
+    assert calls == pytest.approx(levels if form == "diamond" else [s * (1 + gamma) for s in levels])
+    assert torch.equal(out, torch.zeros(2, 3))  # the last Euler step (to sigma 0) returns D's estimate
+
+
+def test_the_euler_slope_divides_by_sigma_hat():
+    # with D = 0 each step is x <- x + (x / sigma_hat) (sigma_next - sigma_hat) = x sigma_next / sigma_hat, churn noise aside
+    levels = karras_sigmas(3).tolist()
+    seen = []
+
+    def denoise(x, sigma):
+        seen.append(x.clone())
+        return torch.zeros_like(x)
+
+    Sampler(num_steps=3, s_churn=1.0).sample(denoise, torch.ones(1, 1), generator=torch.Generator().manual_seed(0))
+    g = torch.Generator().manual_seed(0)
+    x = torch.ones(1, 1)
+    for k, (s, s_next) in enumerate(zip(levels[:-1], levels[1:], strict=True)):
+        s_hat = s * 4 / 3
+        x = x + torch.randn(x.shape, generator=g) * (s_hat**2 - s**2) ** 0.5
+        torch.testing.assert_close(seen[k], x)
+        x = x * s_next / s_hat

@@ -42,11 +42,12 @@ def test_the_encoder_learns_from_the_loss_only_through_the_conditioning_frames()
     assert all(p.grad is not None for p in d.encoder.parameters())
 
 
-@pytest.mark.parametrize(("offset_by_sigma", "c_skip"), [(False, 1 / (1 + 0.002**2 + 0.09)), (True, 1 / (1 + 0.002**2))])
-def test_d_is_preconditioned_at_the_total_noise_level_when_sampling(offset_by_sigma, c_skip):
-    # a fresh D's F is exactly 0 (zero-initialised output conv), so D(x; sigma) = clamp(c_skip x): at the
-    # sampler's last level, sigma 0.002, DIAMOND's offset noise makes c_skip 1 / (1 + 0.3^2), not ~1
-    d = tiny_dynamics(offset_by_sigma=offset_by_sigma)
+def test_d_is_preconditioned_at_the_total_noise_level_when_sampling():
+    # a fresh D's F is its output conv's bias (zero-initialised weight), so D(x; sigma) = clamp(c_skip x + c_out b):
+    # at the sampler's last level, sigma 0.002, DIAMOND's offset noise makes c_skip 1 / (1 + 0.3^2), not ~1
+    d = tiny_dynamics()
+    torch.nn.init.zeros_(d.denoiser.conv_out.bias)
+    c_skip = 1 / (1 + 0.002**2 + 0.09)
     x = torch.randn(2, *d.state_shape)
     z_cond = torch.randn(2, 4, *d.state_shape)
     denoised = d.denoise(x, torch.full((2,), 0.002), z_cond, torch.zeros(2, 4, dtype=torch.long))
@@ -76,6 +77,22 @@ def test_a_switched_second_term_is_conditioned_on_ds_prediction():
     assert logs[0.0]["loss_term1"] == logs[1.0]["loss_term1"]
     assert logs[0.0]["loss_term2"] != logs[1.0]["loss_term2"]
     assert (logs[0.0]["switched"], logs[1.0]["switched"]) == (0.0, 1.0)
+
+
+def test_a_switched_term_conditions_on_the_prediction_without_gradient():
+    # DIAMOND computes the fed-back prediction without gradient: the second term's loss reaches D only directly
+    d = tiny_dynamics(random_switch=1.0, dynamics_grad=False)
+    randomize_output_layer(d, scale=1.0)
+    seen = []
+    term = d.term
+
+    def spy(z_cond, *args):
+        seen.append(z_cond)
+        return term(z_cond, *args)
+
+    d.term = spy
+    d.loss(random_batch("world_model", 4, 6))
+    assert not seen[1][:, -1].requires_grad
 
 
 def test_masked_targets_do_not_count():

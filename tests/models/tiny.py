@@ -11,7 +11,7 @@ FRAME = 16  # test frames are 16x16; one 2x pool gives 8x8 latents like the pape
 
 def tiny_dynamics(num_actions: int = 3, **kwargs) -> LatentDiffusion:
     """JEDI's latent diffusion at 16x16 frames, 4-channel latents, 16 denoiser channels."""
-    args = {"encoder_channels": (8, 4), "encoder_downsample": (True, False), "channels": 16, "cond_dim": 16,
+    args = {"encoder_channels": (8, 4), "encoder_downsample": (True, False), "channels": (16,), "cond_dim": 16,
             "frame_size": FRAME} | kwargs
     return LatentDiffusion(num_actions, **args)
 

@@ -22,8 +22,8 @@ class Dynamics(nn.Module, ABC):
     state_shape: tuple[int, ...]  # (C, H, W) of one state
 
     @abstractmethod
-    def encode(self, obs: torch.Tensor) -> torch.Tensor:
-        """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape)."""
+    def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape); padding (mask (B, L) false) is mid-gray."""
 
     @abstractmethod
     def loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:

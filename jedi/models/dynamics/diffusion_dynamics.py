@@ -8,7 +8,7 @@ from typing import Any
 
 import torch
 
-from jedi.models.diffusion import EDMPrecond, Sampler, TrainingNoise
+from jedi.models.diffusion import EDMPrecond, Sampler, SamplerForm, TrainingNoise
 from jedi.models.dynamics.base import Dynamics
 
 
@@ -23,21 +23,23 @@ class DiffusionDynamics(Dynamics):
 
     Term i denoises state n + i (stop-gradient target) from the n states before it. After each term but the
     last, with probability `random_switch` the newest conditioning state of the next term is D's one-step
-    prediction (`conditioning_prediction`) instead of the real state: 0.5 for JEDI, 1 (always) for DIAMOND.
-    Subclasses give the states (`encode`), the network F (`self.denoiser`, called with c_in x_sigma, c_noise, the
-    conditioning states / sigma_data and the actions) and the output range (`clamp_output`).
+    prediction, detached (DIAMOND's autoregressive step, whose prediction is computed without gradient), instead
+    of the real state: 0.5 for JEDI, 1 (always) for DIAMOND. Subclasses give the states (`encode`), the network F
+    (`self.denoiser`, called with c_in x_sigma, c_noise, the conditioning states / sigma_data and the actions) and
+    the output range (`clamp_output`). `sampler_form` picks DIAMOND's sampler or EDM's (`jedi.models.diffusion.Sampler`).
     """
 
     def __init__(self, num_conditioning: int, sigma_data: float, p_mean: float, p_std: float, sigma_min_train: float,
                  sigma_max_train: float, offset_noise: float, sampling_steps: int, sampling_order: int, sigma_min: float,
-                 sigma_max: float, rho: float, s_churn: float, random_switch: float, offset_by_sigma: bool = False) -> None:
+                 sigma_max: float, rho: float, s_churn: float, random_switch: float, sampler_form: SamplerForm = "diamond"
+                 ) -> None:
         super().__init__()
         if not 0.0 <= random_switch <= 1.0:
             raise ValueError(f"random_switch is a probability, got {random_switch}")
         self.num_conditioning = num_conditioning
         self.precond = EDMPrecond(sigma_data)
-        self.noise = TrainingNoise(p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise, offset_by_sigma)
-        self.sampler = Sampler(sampling_steps, sigma_min, sigma_max, rho, sampling_order, s_churn)
+        self.noise = TrainingNoise(p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise)
+        self.sampler = Sampler(sampling_steps, sigma_min, sigma_max, rho, sampling_order, s_churn, form=sampler_form)
         self.random_switch = random_switch
 
     def network(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
@@ -49,10 +51,6 @@ class DiffusionDynamics(Dynamics):
     @abstractmethod
     def clamp_output(self, x: torch.Tensor) -> torch.Tensor:
         """D's output mapped into the states' range."""
-
-    def conditioning_prediction(self, x_hat: torch.Tensor) -> torch.Tensor:
-        """What a switched term conditions on: D's prediction itself (with gradient) by default."""
-        return x_hat
 
     def denoise(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """D(x_sigma; sigma) = c_skip x_sigma + c_out F(c_in x_sigma, ...), clamped; sigma (B,), offset noise aside."""
@@ -86,7 +84,7 @@ class DiffusionDynamics(Dynamics):
             losses.append(loss_i)
             use_prediction = i + 1 < terms and random.random() < self.random_switch
             switched += use_prediction
-            cond.append(self.conditioning_prediction(x_hat) if use_prediction else states[:, n + i])
+            cond.append(x_hat.detach() if use_prediction else states[:, n + i])
         loss = torch.stack(losses).mean()
         logs = {"loss": loss.item(), "switched": float(switched)}
         logs |= {f"loss_term{i + 1}": term.item() for i, term in enumerate(losses)}
@@ -94,7 +92,7 @@ class DiffusionDynamics(Dynamics):
 
     def loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """The diffusion loss on a world-model batch of segments of n + k frames."""
-        return self.sequence_loss(self.encode(batch["obs"]), batch)
+        return self.sequence_loss(self.encode(batch["obs"], batch["mask_obs"]), batch)
 
     @torch.no_grad()
     def imagine_step(self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:

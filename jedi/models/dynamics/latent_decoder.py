@@ -32,7 +32,7 @@ class LatentDiffusionDecoder(LatentDiffusion):
 
     def loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """The JEDI loss plus the weighted reconstruction loss (computed on the same encoding of the frames)."""
-        z = self.encode(batch["obs"])  # (B, L, C, h, w) with gradient into E
+        z = self.encode(batch["obs"], batch["mask_obs"])  # (B, L, C, h, w) with gradient into E
         loss, logs = self.sequence_loss(self.for_dynamics(z), batch)
         recon = self.reconstruction_loss(z, batch["obs"], batch["mask_obs"])
         logs |= {"loss_denoising": loss.item(), "loss_reconstruction": recon.item()}

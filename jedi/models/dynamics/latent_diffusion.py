@@ -7,7 +7,8 @@ from typing import Any
 import torch
 from torch import nn
 
-from jedi.models.denoiser import LatentDenoiser
+from jedi.models.denoiser import DenoiserNet
+from jedi.models.diffusion import SamplerForm
 from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
 from jedi.models.encoder import Encoder, soft_clamp, to_pixels
 
@@ -19,9 +20,9 @@ class LatentDiffusion(DiffusionDynamics):
     stop-gradient target latent; the second term's newest conditioning latent is, with probability
     `random_switch`, D's own one-step prediction instead of E's latent.
 
+    D's network is DIAMOND's UNet at one level without downsampling (`channels`, `depths`, `attention`).
     Ablation switches: `clamp: null` drops C(z) on E's and D's outputs; `dynamics_grad: false` stops the
-    denoising loss at the latents, so E learns from R's loss alone. Offset noise is DIAMOND's unless
-    `offset_by_sigma` (`jedi.models.diffusion.TrainingNoise`).
+    denoising loss at the latents, so E learns from R's loss alone.
     """
 
     method = "JEDI"
@@ -33,8 +34,9 @@ class LatentDiffusion(DiffusionDynamics):
         encoder_channels: tuple[int, ...] = (32, 32, 32, 16),
         encoder_downsample: tuple[bool, ...] = (True, True, True, False),
         clamp: float | None = 3.0,
-        channels: int = 160,
-        num_blocks: int = 1,
+        channels: tuple[int, ...] = (160,),
+        depths: tuple[int, ...] = (1,),
+        attention: tuple[bool, ...] = (False,),
         cond_dim: int = 256,
         sigma_data: float = 1.0,
         p_mean: float = -0.4,
@@ -42,7 +44,6 @@ class LatentDiffusion(DiffusionDynamics):
         sigma_min_train: float = 2e-3,
         sigma_max_train: float = 20.0,
         offset_noise: float = 0.3,
-        offset_by_sigma: bool = False,
         sampling_steps: int = 3,
         sampling_order: int = 1,
         sigma_min: float = 2e-3,
@@ -50,18 +51,20 @@ class LatentDiffusion(DiffusionDynamics):
         rho: float = 7.0,
         s_churn: float = 0.0,
         random_switch: float = 0.5,
+        sampler_form: SamplerForm = "diamond",
         encoder_lr_scale: float = 0.3,
         frame_size: int = 64,
         dynamics_grad: bool = True,
     ) -> None:
         super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
                          sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch,
-                         offset_by_sigma)
+                         sampler_form)
         self.encoder_channels, self.encoder_downsample = tuple(encoder_channels), tuple(encoder_downsample)
         self.encoder = Encoder(3, self.encoder_channels, self.encoder_downsample, clamp)
         down = 2 ** sum(bool(d) for d in encoder_downsample)
         self.state_shape = (encoder_channels[-1], frame_size // down, frame_size // down)
-        self.denoiser = LatentDenoiser(num_actions, encoder_channels[-1], num_conditioning, channels, num_blocks, cond_dim)
+        self.denoiser = DenoiserNet(num_actions, encoder_channels[-1], num_conditioning, tuple(channels), tuple(depths),
+                                    tuple(attention), cond_dim)
         self.clamp = clamp
         self.dynamics_grad = dynamics_grad
         self._encoder_lr_scale = encoder_lr_scale
@@ -75,10 +78,10 @@ class LatentDiffusion(DiffusionDynamics):
         """E's parameters."""
         return list(self.encoder.parameters())
 
-    def encode(self, obs: torch.Tensor) -> torch.Tensor:
-        """uint8 frames (B, L, 3, H, W) -> latents (B, L, 16, 8, 8) in (-clamp, clamp)."""
+    def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """uint8 frames (B, L, 3, H, W) -> latents (B, L, 16, 8, 8) in (-clamp, clamp); padding encoded as gray frames."""
         b, length = obs.shape[:2]
-        z = self.encoder(to_pixels(obs.flatten(0, 1)))  # (B L, C, h, w)
+        z = self.encoder(to_pixels(obs, mask).flatten(0, 1))  # (B L, C, h, w)
         return z.view(b, length, *z.shape[1:])
 
     def clamp_output(self, z: torch.Tensor) -> torch.Tensor:
@@ -91,4 +94,4 @@ class LatentDiffusion(DiffusionDynamics):
 
     def loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """The JEDI loss on segments of n + k frames: k terms, each denoising frame n + i from the n before it."""
-        return self.sequence_loss(self.for_dynamics(self.encode(batch["obs"])), batch)
+        return self.sequence_loss(self.for_dynamics(self.encode(batch["obs"], batch["mask_obs"])), batch)

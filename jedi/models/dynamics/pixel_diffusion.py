@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import torch
 
+from jedi.models.diffusion import SamplerForm
 from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
 from jedi.models.encoder import to_pixels
-from jedi.models.pixel_denoiser import PixelDenoiser
+from jedi.models.denoiser import DenoiserNet
 
 
 def quantize(frames: torch.Tensor) -> torch.Tensor:
@@ -19,6 +20,7 @@ class PixelDiffusion(DiffusionDynamics):
 
     DIAMOND's training: the second term always (`random_switch` 1) conditions on the first term's prediction,
     detached, clamped to [-1, 1] and quantized to 8 bits; sampling quantizes every denoised estimate the same way.
+    `quantize` truncates toward zero, as DIAMOND's `.byte()` does.
     """
 
     method = "PixelDiffusion"
@@ -37,7 +39,6 @@ class PixelDiffusion(DiffusionDynamics):
         sigma_min_train: float = 2e-3,
         sigma_max_train: float = 20.0,
         offset_noise: float = 0.3,
-        offset_by_sigma: bool = False,
         sampling_steps: int = 3,
         sampling_order: int = 1,
         sigma_min: float = 2e-3,
@@ -45,23 +46,20 @@ class PixelDiffusion(DiffusionDynamics):
         rho: float = 7.0,
         s_churn: float = 0.0,
         random_switch: float = 1.0,
+        sampler_form: SamplerForm = "diamond",
         frame_size: int = 64,
     ) -> None:
         super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
                          sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch,
-                         offset_by_sigma)
+                         sampler_form)
         self.state_shape = (3, frame_size, frame_size)
-        self.denoiser = PixelDenoiser(num_actions, 3, num_conditioning, tuple(channels), tuple(depths), tuple(attention),
-                                      cond_dim)
+        self.denoiser = DenoiserNet(num_actions, 3, num_conditioning, tuple(channels), tuple(depths), tuple(attention),
+                                    cond_dim)
 
-    def encode(self, obs: torch.Tensor) -> torch.Tensor:
-        """uint8 frames (B, L, 3, H, W) -> pixels in [-1, 1], same shape (no parameters)."""
-        return to_pixels(obs)
+    def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """uint8 frames (B, L, 3, H, W) -> pixels in [-1, 1], same shape (no parameters); padding is 0 (gray)."""
+        return to_pixels(obs, mask)
 
     def clamp_output(self, x: torch.Tensor) -> torch.Tensor:
         """DIAMOND's wrap of every denoised estimate: clamped to [-1, 1] and quantized to 8 bits (no gradient)."""
         return quantize(x)
-
-    def conditioning_prediction(self, x_hat: torch.Tensor) -> torch.Tensor:
-        """D's prediction as DIAMOND feeds it back: detached."""
-        return x_hat.detach()

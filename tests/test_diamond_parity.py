@@ -1,0 +1,89 @@
+"""Parity with DIAMOND's code without DIAMOND: our side of tools/diamond_parity.py against the outputs it recorded
+from DIAMOND's modules (tests/data/diamond_parity.pt, `--small --record`), and a DIAMOND agent file it saved."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+import diamond_parity as dp  # noqa: E402
+
+from jedi.fit_command import main, make_cli  # noqa: E402
+from jedi.models.diamond_state import agent_state_dict  # noqa: E402
+
+DATA = ROOT / "tests" / "data"
+DEBUG, PIXEL = ROOT / "configs" / "debug.yaml", ROOT / "configs" / "ablations" / "pixel_diffusion.yaml"
+
+
+@pytest.fixture(scope="module")
+def record() -> dict:
+    """What DIAMOND's code computed: its weights (its own names), the seed, its outputs, its structure and configs."""
+    return dp.unpack(torch.load(DATA / "diamond_parity.pt", weights_only=True))
+
+
+def test_our_models_compute_diamonds_numbers(record):
+    # denoiser outputs, samples with and without churn, the denoising loss and its gradients, R, the actor-critic,
+    # lambda-returns and two updates of imagination, for the pixel baseline and JEDI
+    ours = dp.our_outputs(dp.SIZES["small"], record["weights"], record["seed"])
+    diffs = dp.differences(record["outputs"], ours, record["weights"])
+    ok = dp.verdicts(diffs, ours, record["outputs"])
+    assert len(diffs) == 58
+    assert all(ok.values()), {k: v for k, v in diffs.items() if not ok[k]}
+
+
+def test_the_configs_build_diamonds_parameters_and_weight_decay_groups(record):
+    # configs/jedi.yaml and the pixel baseline at 18 actions against DIAMOND's modules at the paper's sizes
+    mismatches = dp.structure_differences(record["structure"], dp.our_structure())
+    assert len(mismatches) == 14 and not any(mismatches.values()), mismatches
+
+
+def test_segments_are_drawn_where_diamonds_batch_sampler_draws_them(record):
+    ours = dp.our_segments()
+    for case, theirs in record["structure"]["segments"].items():
+        assert set(ours[case]) == set(theirs), case  # e.g. never an episode's final observation as D's target
+        assert dp.total_variation(ours[case], theirs) <= dp.SEGMENT_TOLERANCE, case
+
+
+def test_the_configs_are_diamonds_but_for_the_papers_changes(record):
+    assert dp.config_differences(record["structure"]["configs"], dp.our_configs()) == {"pixel": [], "jedi": []}
+
+
+def test_a_diamond_agent_maps_onto_the_pixel_plugin_and_acts_as_in_diamonds_code(record, tmp_path):
+    agent = make_cli(["--config", str(DEBUG), "--config", str(PIXEL), "--config", str(DATA / "diamond_agent.yaml"),
+                      "--trainer.default_root_dir", str(tmp_path)], run=False).model
+    agent.load_state_dict(agent_state_dict(torch.load(DATA / "diamond_agent.pt", weights_only=True)))  # strict
+    net = agent.actor_critic.net
+    hx = net.initial_state(1, "cpu")
+    logits, values = [], []
+    with torch.no_grad():
+        for frame in dp.agent_frames():
+            lg, v, hx = net(agent.world_model.encode(frame[None, None])[:, 0], hx)
+            logits.append(lg[0])
+            values.append(v[0])
+    torch.testing.assert_close(torch.stack(logits), record["agent_outputs"]["logits"], rtol=0, atol=1e-5)
+    torch.testing.assert_close(torch.stack(values), record["agent_outputs"]["values"], rtol=0, atol=1e-5)
+
+
+def test_jedi_evaluate_scores_a_diamond_agent(tmp_path):
+    run = tmp_path / "diamond"
+    args = ["--config", str(DEBUG), "--config", str(PIXEL), "--config", str(DATA / "diamond_agent.yaml"),
+            "--ckpt_path", str(DATA / "diamond_agent.pt"), "--trainer.default_root_dir", str(run), "--episodes", "2"]
+    assert main(["evaluate", *args]) == 0
+    scores = json.loads((run / "scores.json").read_text())
+    assert scores["method"] == "DIAMOND" and scores["game"] == "Breakout" and len(scores["episode_returns"]) == 2
+
+
+def test_a_diamond_agent_without_the_pixel_plugin_is_refused_in_one_line(tmp_path, capsys):
+    args = ["--config", str(DEBUG), "--ckpt_path", str(DATA / "diamond_agent.pt"), "--trainer.default_root_dir",
+            str(tmp_path / "run")]
+    assert main(["evaluate", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("jedi: error:") and "pixel_diffusion" in err
+    assert not (tmp_path / "run" / "scores.json").exists()
