@@ -21,7 +21,7 @@ model:
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {frame_size: 32, encoder_channels: [16, 16, 16, 16], encoder_downsample: [true, true, false, false],
-                channels: [64], cond_dim: 128,
+                channels: [32], cond_dim: 128,
                 # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002: 2 calls
                 # of D per step, not 3, for the same R accuracy on imagined latents (tools/open_loop.py, docs/catch.md)
                 sampling_steps: 2, sigma_min: 0.283}

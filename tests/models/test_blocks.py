@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from jedi.models.blocks import AdaGroupNorm, FourierFeatures, ResBlock, SmallResBlock, group_norm
+from jedi.models.blocks import AdaGroupNorm, FourierFeatures, ResBlock, SmallResBlock, group_norm, init_lstm
 from jedi.models.encoder import Encoder, soft_clamp, to_pixels
 
 
@@ -76,3 +76,15 @@ def test_fourier_features_are_fixed_and_saved():
     assert "weight" in ff.state_dict() and not list(ff.parameters())
     with pytest.raises(ValueError):
         FourierFeatures(255)
+
+
+@pytest.mark.parametrize("lstm", [torch.nn.LSTM(6, 4), torch.nn.LSTMCell(6, 4)])
+def test_lstms_start_as_diamonds_forget_gate_bias_1_orthogonal_recurrent_weights(lstm):
+    init_lstm(lstm)
+    params = dict(lstm.named_parameters())
+    bias_ih = next(v for k, v in params.items() if k.startswith("bias_ih"))
+    bias_hh = next(v for k, v in params.items() if k.startswith("bias_hh"))
+    weight_hh = next(v for k, v in params.items() if k.startswith("weight_hh"))
+    assert bias_ih.tolist() == [0.0] * 4 + [1.0] * 4 + [0.0] * 8  # gates (input, forget, cell, output)
+    assert not bias_hh.any()
+    torch.testing.assert_close(weight_hh.T @ weight_hh, torch.eye(4))  # 16 x 4 with orthonormal columns
