@@ -14,6 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
 import diamond_parity as dp  # noqa: E402
+import parity_ours as ours  # noqa: E402
+from parity_inputs import SIZES, agent_frames  # noqa: E402
 
 from jedi.fit_command import main, make_cli  # noqa: E402
 from jedi.models.diamond_state import agent_state_dict  # noqa: E402
@@ -31,28 +33,28 @@ def record() -> dict:
 def test_our_models_compute_diamonds_numbers(record):
     # denoiser outputs, samples with and without churn, the denoising loss and its gradients, R, the actor-critic,
     # lambda-returns and two updates of imagination, for the pixel baseline and JEDI
-    ours = dp.our_outputs(dp.SIZES["small"], record["weights"], record["seed"])
-    diffs = dp.differences(record["outputs"], ours, record["weights"])
-    ok = dp.verdicts(diffs, ours, record["outputs"])
+    mine = ours.our_outputs(SIZES["small"], record["weights"], record["seed"])
+    diffs = dp.differences(record["outputs"], mine, record["weights"])
+    ok = dp.verdicts(diffs, mine, record["outputs"])
     assert len(diffs) == 58
     assert all(ok.values()), {k: v for k, v in diffs.items() if not ok[k]}
 
 
 def test_the_configs_build_diamonds_parameters_and_weight_decay_groups(record):
     # configs/jedi.yaml and the pixel baseline at 18 actions against DIAMOND's modules at the paper's sizes
-    mismatches = dp.structure_differences(record["structure"], dp.our_structure())
+    mismatches = dp.structure_differences(record["structure"], ours.our_structure())
     assert len(mismatches) == 14 and not any(mismatches.values()), mismatches
 
 
 def test_segments_are_drawn_where_diamonds_batch_sampler_draws_them(record):
-    ours = dp.our_segments()
+    mine = ours.our_segments()
     for case, theirs in record["structure"]["segments"].items():
-        assert set(ours[case]) == set(theirs), case  # e.g. never an episode's final observation as D's target
-        assert dp.total_variation(ours[case], theirs) <= dp.SEGMENT_TOLERANCE, case
+        assert set(mine[case]) == set(theirs), case  # e.g. never an episode's final observation as D's target
+        assert dp.total_variation(mine[case], theirs) <= dp.SEGMENT_TOLERANCE, case
 
 
 def test_the_configs_are_diamonds_but_for_the_papers_changes(record):
-    assert dp.config_differences(record["structure"]["configs"], dp.our_configs()) == {"pixel": [], "jedi": []}
+    assert dp.config_differences(record["structure"]["configs"], ours.our_configs()) == {"pixel": [], "jedi": []}
 
 
 def test_a_diamond_agent_maps_onto_the_pixel_plugin_and_acts_as_in_diamonds_code(record, tmp_path):
@@ -63,7 +65,7 @@ def test_a_diamond_agent_maps_onto_the_pixel_plugin_and_acts_as_in_diamonds_code
     hx = net.initial_state(1, "cpu")
     logits, values = [], []
     with torch.no_grad():
-        for frame in dp.agent_frames():
+        for frame in agent_frames():
             lg, v, hx = net(agent.world_model.encode(frame[None, None])[:, 0], hx)
             logits.append(lg[0])
             values.append(v[0])

@@ -1,6 +1,6 @@
 """DIAMOND's own code as a `tools/bench.py` variant: its Atari agent, optimizers and training steps, timed like ours.
 
-DIAMOND's source comes from `--diamond-src` (imported by tools/diamond_parity.py's `import_diamond`). The agent has
+DIAMOND's source comes from `--diamond-src` (imported by `parity_diamond.import_diamond`). The agent has
 DIAMOND's Atari sizes (config/agent/default.yaml) and 18 actions; each step is what its `Trainer.train_component`
 does for one batch (forward, backward, grad-norm clip, AdamW from its `configure_opt`, its warm-up schedule), and
 the imagined rollout is one `env_loop.send(15)` of its `WorldModelEnv`, without gradient. Eager mode, as ours
@@ -13,8 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-
-from diamond_parity import Loader, import_diamond
+from parity_diamond import Loader, import_diamond
 
 BATCH, NUM_ACTIONS = 32, 18
 
@@ -33,7 +32,8 @@ def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -
                                   sigma_data=0.5, sigma_offset_noise=0.3),
         rew_end_model=d.RewEndModelConfig(lstm_dim=512, img_channels=3, img_size=64, cond_channels=128, depths=[2, 2, 2, 2],
                                           channels=[32, 32, 32, 32], attn_depths=[0, 0, 0, 0]),
-        actor_critic=ac_cfg.ActorCriticConfig(lstm_dim=512, img_channels=3, img_size=64, channels=[32, 32, 64, 64], down=[1, 1, 1, 1]),
+        actor_critic=ac_cfg.ActorCriticConfig(lstm_dim=512, img_channels=3, img_size=64, channels=[32, 32, 64, 64],
+                                              down=[1, 1, 1, 1]),
         num_actions=NUM_ACTIONS)
     agent = Agent(cfg).to(device)
     starts = batches["actor_critic"]
@@ -46,8 +46,9 @@ def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -
                          ac_cfg.ActorCriticLossConfig(backup_every=15, gamma=0.985, lambda_=0.95, weight_value_loss=1.0,
                                                       weight_entropy_loss=0.001), env)
     optims = {}
-    for phase, model, decay, clip in (("world_model", agent.denoiser, 1e-2, 1.0), ("reward_end", agent.rew_end_model, 1e-2, 100.0),
-                                      ("actor_critic", agent.actor_critic, 0.0, 100.0)):
+    components = (("world_model", agent.denoiser, 1e-2, 1.0), ("reward_end", agent.rew_end_model, 1e-2, 100.0),
+                  ("actor_critic", agent.actor_critic, 0.0, 100.0))
+    for phase, model, decay, clip in components:
         optimizer = d.configure_opt(model, 1e-4, decay, 1e-8)
         optims[phase] = (optimizer, get_lr_sched(optimizer, 100), model, clip)
 

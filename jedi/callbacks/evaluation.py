@@ -1,4 +1,4 @@
-"""`FinalEvaluation`: at the end of a completed fit, the test protocol (DESIGN.md §3) and the run's `scores.json`."""
+"""`FinalEvaluation`: at the end of a completed fit, the test protocol (docs/environments.md) and the run's `scores.json`."""
 
 from __future__ import annotations
 

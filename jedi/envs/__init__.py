@@ -1,4 +1,4 @@
-"""Environments: the Atari100k protocol (DESIGN.md §3), bsuite's Catch, one factory, batched evaluation."""
+"""Environments: the Atari100k protocol (docs/environments.md), bsuite's Catch, one factory, batched evaluation."""
 
 from jedi.envs.atari import make_atari_env
 from jedi.envs.catch import CATCH_ID, CatchEnv

@@ -1,4 +1,4 @@
-"""`make_atari_env`: one Atari100k game under the paper's protocol (DESIGN.md §3)."""
+"""`make_atari_env`: one Atari100k game under the paper's protocol (docs/environments.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The Atari preprocessing wrappers (DESIGN.md §3), each one step of the protocol, plus first-reset seeding."""
+"""The Atari preprocessing wrappers (docs/environments.md), each one step of the protocol, plus first-reset seeding."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""JEDI's encoder E: DIAMOND's actor-critic encoder transplanted, frames -> clamped 16x8x8 latents (DESIGN.md §4)."""
+"""JEDI's encoder E: DIAMOND's actor-critic encoder transplanted, frames -> clamped 16x8x8 latents (docs/agent.md)."""
 
 from __future__ import annotations
 

@@ -37,7 +37,8 @@ class RewardEndModel(nn.Module):
         self.conv_in = conv3x3(2 * c if pair else c, channels)
         self.downsamples = nn.ModuleList(Downsample(channels) if downsample and level else nn.Identity()
                                          for level in range(len(depths)))
-        self.levels = nn.ModuleList(nn.ModuleList(ResBlock(channels, channels, cond_dim) for _ in range(depth)) for depth in depths)
+        self.levels = nn.ModuleList(nn.ModuleList(ResBlock(channels, channels, cond_dim) for _ in range(depth))
+                                    for depth in depths)
         self.attention = nn.ModuleList(ResBlock(channels, channels, cond_dim, attention=True) for _ in range(2 * attention))
         shrink = 2 ** (len(depths) - 1) if downsample else 1
         self.lstm = nn.LSTM(channels * (h // shrink) * (w // shrink), lstm_dim, batch_first=True)

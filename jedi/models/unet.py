@@ -1,4 +1,4 @@
-"""DIAMOND's UNet (DESIGN.md §5): residual levels with skip concatenation and an attention middle, AdaGN throughout."""
+"""DIAMOND's UNet (docs/ablations.md): residual levels with skip concatenation and an attention middle, AdaGN throughout."""
 
 from __future__ import annotations
 

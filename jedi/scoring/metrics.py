@@ -1,4 +1,4 @@
-"""Aggregate metrics over games, batched over bootstrap resamples (DESIGN.md §2, as rliable)."""
+"""Aggregate metrics over games, batched over bootstrap resamples (docs/scoring.md, as rliable)."""
 
 from __future__ import annotations
 

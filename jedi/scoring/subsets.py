@@ -1,4 +1,4 @@
-"""The Agent-Optimal / Human-Optimal split, derived by the paper's rule (DESIGN.md §1.2)."""
+"""The Agent-Optimal / Human-Optimal split, derived by the paper's rule (docs/scoring.md)."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ from jedi.models.encoder import Encoder, soft_clamp, to_pixels
 
 
 class LatentDiffusion(DiffusionDynamics):
-    """E (frames -> clamped latents) and the latent denoiser D, trained with the JEDI loss (DESIGN.md §4).
+    """E (frames -> clamped latents) and the latent denoiser D, trained with the JEDI loss (docs/agent.md).
 
     Each loss term conditions D on 4 latents of E (with gradient, so E learns through them) and denoises a
     stop-gradient target latent; the second term's newest conditioning latent is, with probability

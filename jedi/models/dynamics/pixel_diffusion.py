@@ -1,13 +1,13 @@
-"""DIAMOND's dynamics, the paper's baseline: EDM diffusion directly on 3x64x64 frames (DESIGN.md §5)."""
+"""DIAMOND's dynamics, the paper's baseline: EDM diffusion directly on 3x64x64 frames (docs/ablations.md)."""
 
 from __future__ import annotations
 
 import torch
 
+from jedi.models.denoiser import DenoiserNet
 from jedi.models.diffusion import SamplerForm
 from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
 from jedi.models.encoder import to_pixels
-from jedi.models.denoiser import DenoiserNet
 
 
 def quantize(frames: torch.Tensor) -> torch.Tensor:
