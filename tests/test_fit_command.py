@@ -67,6 +67,11 @@ def test_the_checkpoint_loads_with_weights_only_and_rebuilds_the_agent_bit_ident
     assert state.keys() == checkpoint["state_dict"].keys()
     assert all(torch.equal(state[k], v) for k, v in checkpoint["state_dict"].items())
     assert agent.num_actions == 4 and type(agent.world_model.dynamics).__name__ == "LatentDiffusion"
+    saved = checkpoint["imagination"]  # the imagination stream goes on after a resume
+    assert saved["batch_size"] == 4 and saved["state"]["z"].shape == (4, 4, 16, 8, 8)
+    restored = agent.actor_critic.stream.state
+    assert all(torch.equal(restored[k], saved["state"][k]) for k in ("z", "a", "length"))
+    assert all(torch.equal(h, g) for h, g in zip(restored["ac"], saved["state"]["ac"], strict=True))
 
 
 def test_a_killed_run_resumed_from_last_collects_exactly_as_many_steps(debug_run, tmp_path):

@@ -5,7 +5,7 @@ import torch
 
 from jedi.models.dynamics import LatentDiffusion, LatentDiffusionDecoder, LatentMSE, PixelDiffusion
 from jedi.models.dynamics.pixel_diffusion import quantize
-from tests.models.tiny import FRAME, random_batch, randomize_output_layer
+from tests.models.tiny import FRAME, conditioning_of_each_term, random_batch, randomize_output_layer
 
 TINY = {"encoder_channels": (8, 4), "encoder_downsample": (True, False), "channels": (16,), "cond_dim": 16, "frame_size": FRAME}
 
@@ -116,15 +116,7 @@ def test_pixel_diffusion_always_conditions_its_second_term_on_its_detached_first
     d = PixelDiffusion(3, **PIXEL_TINY)
     randomize_output_layer(d, scale=1.0)
     batch = random_batch("world_model", 4, 6)
-    seen = []
-    term = d.term
-
-    def spy(x_cond, *args):
-        seen.append(x_cond)
-        return term(x_cond, *args)
-
-    d.term = spy
-    _, logs = d.loss(batch)
+    seen, logs = conditioning_of_each_term(d, batch)
     assert logs["switched"] == 1.0
     newest = seen[1][:, -1]  # the second term's newest conditioning frame
     assert not newest.requires_grad  # DIAMOND feeds the prediction back without gradient

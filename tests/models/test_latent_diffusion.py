@@ -5,7 +5,7 @@ import random
 import pytest
 import torch
 
-from tests.models.tiny import random_batch, randomize_output_layer, tiny_dynamics
+from tests.models.tiny import conditioning_of_each_term, random_batch, randomize_output_layer, tiny_dynamics
 
 
 def test_the_target_latent_carries_no_gradient_while_the_conditioning_latents_do():
@@ -81,18 +81,12 @@ def test_a_switched_second_term_is_conditioned_on_ds_prediction():
 
 def test_a_switched_term_conditions_on_the_prediction_without_gradient():
     # DIAMOND computes the fed-back prediction without gradient: the second term's loss reaches D only directly
+    # without the dynamics gradient E's latents carry none, so the stacked conditioning has gradient only if
+    # the prediction fed back into it has
     d = tiny_dynamics(random_switch=1.0, dynamics_grad=False)
     randomize_output_layer(d, scale=1.0)
-    seen = []
-    term = d.term
-
-    def spy(z_cond, *args):
-        seen.append(z_cond)
-        return term(z_cond, *args)
-
-    d.term = spy
-    d.loss(random_batch("world_model", 4, 6))
-    assert not seen[1][:, -1].requires_grad
+    seen, logs = conditioning_of_each_term(d, random_batch("world_model", 4, 6))
+    assert logs["switched"] == 1.0 and not seen[1].requires_grad
 
 
 def test_masked_targets_do_not_count():

@@ -35,3 +35,20 @@ def randomize_output_layer(dynamics: LatentDiffusion, scale: float = 0.1) -> Non
     """Give D's zero-initialised output conv random weights, so gradients flow through F from the start."""
     with torch.no_grad():
         dynamics.denoiser.conv_out.weight.normal_(0, scale)
+
+
+def conditioning_of_each_term(dynamics, batch: dict) -> tuple[list[torch.Tensor], dict]:
+    """The conditioning states each loss term of `dynamics.loss(batch)` was given, and the loss's logs."""
+    seen = []
+    term = dynamics.term
+
+    def spy(x_cond, *args):
+        seen.append(x_cond)
+        return term(x_cond, *args)
+
+    dynamics.term = spy
+    try:
+        _, logs = dynamics.loss(batch)
+    finally:
+        del dynamics.term
+    return seen, logs
