@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 70                  # ~29 min on the 2 cores of the later sessions (docs/catch.md)
+  max_epochs: 70                  # ~42 min on a 2-core CPU (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
@@ -21,9 +21,9 @@ model:
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {frame_size: 32, encoder_channels: [16, 16, 16, 16], encoder_downsample: [true, true, false, false],
-                channels: [32], cond_dim: 128,
+                channels: [32], cond_dim: 128,  # D: the paper's one-level UNet at 32 channels
                 # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002: 2 calls
-                # of D per step, not 3, for the same R accuracy on imagined latents (tools/open_loop.py, docs/catch.md)
+                # of D per step, not 3 (tools/open_loop.py compares the two on a run; docs/catch.md)
                 sampling_steps: 2, sigma_min: 0.283}
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128}
   world_model_optim:

@@ -1,4 +1,4 @@
-"""JEDI learns Catch (slow: 11-22 minutes on 2 CPU cores): a shortened configs/catch.yaml run, as a user runs it."""
+"""JEDI learns Catch (slow: ~31 minutes on 2 CPU cores): a shortened configs/catch.yaml run, as a user runs it."""
 
 from __future__ import annotations
 
@@ -22,5 +22,5 @@ def test_jedi_learns_catch_in_50_epochs(tmp_path):
     scores = json.loads((run / "scores.json").read_text())
     assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == 5400
     # random play scores about -0.6 (one catch in five); 0.0 is one catch in two. Seed 1's 70-epoch run evaluated
-    # to 0.38 at its epoch-50 checkpoint, the run this test makes (docs/catch.md)
+    # to 0.64 at its epoch-50 checkpoint, the run this test makes (docs/catch.md)
     assert scores["mean_return"] >= 0.0
