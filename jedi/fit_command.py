@@ -14,7 +14,7 @@ from lightning.pytorch.cli import LightningArgumentParser, LightningCLI, SaveCon
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 
 from jedi.agent import Agent
-from jedi.callbacks import EnvCollector, FinalEvaluation, ProgressLine
+from jedi.callbacks import EnvCollector, FinalEvaluation, ProgressLine, WorldModelDiagnostics
 from jedi.callbacks.checkpoint import EpochCheckpoint
 from jedi.checkpoint_io import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
 from jedi.datamodules.online import OnlineReplayDataModule
@@ -69,6 +69,7 @@ class JediCLI(LightningCLI):
         parser.add_lightning_class_args(EpochCheckpoint, "checkpoint")
         parser.add_lightning_class_args(ModelCheckpoint, "periodic_checkpoint")
         parser.add_lightning_class_args(ProgressLine, "progress")
+        parser.add_lightning_class_args(WorldModelDiagnostics, "diagnostics")
         parser.add_lightning_class_args(FinalEvaluation, "evaluation")
         parser.set_defaults({
             "checkpoint.save_last": True, "checkpoint.save_top_k": 0, "checkpoint.every_n_epochs": 1,
@@ -77,6 +78,7 @@ class JediCLI(LightningCLI):
         })
         parser.link_arguments("seed_everything", "data.seed", compute_fn=seed_value)
         parser.link_arguments("seed_everything", "collector.seed", compute_fn=seed_value)
+        parser.link_arguments("seed_everything", "diagnostics.seed", compute_fn=seed_value)
         parser.link_arguments("data.game", "collector.game")
         parser.link_arguments("data.env", "collector.env_kwargs")
         parser.link_arguments("data.game", "model.num_actions", compute_fn=num_actions)

@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 import torch
 import yaml
-from open_loop import imagine_open_loop
 
 from jedi.agent import Agent
+from jedi.diagnostics import imagine_open_loop
 from jedi.envs import make_env
 from jedi.envs.catch import COLUMNS, ROWS, SIZE
 from jedi.envs.evaluate import run_episodes

@@ -1,0 +1,154 @@
+"""World-model diagnostics: the open-loop measures on known dynamics and R, and the callback in a real `jedi fit`."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from jedi.datamodules.replay import EpisodeReplay
+from jedi.diagnostics import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
+from tests.test_fit_command import jedi
+
+TINY_CATCH = Path(__file__).with_name("tiny_catch.yaml")
+N = 4  # conditioning states
+
+
+class Oracle:
+    """Dynamics that imagines the true next state of known sequences z (B, L, *S) (or repeats the last one)."""
+
+    num_conditioning = N
+
+    def __init__(self, z: torch.Tensor, copy_last: bool = False) -> None:
+        self.z, self.copy_last, self.t = z, copy_last, N
+
+    def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        return self.z
+
+    def imagine_step(self, states: torch.Tensor, actions: torch.Tensor, generator=None) -> torch.Tensor:
+        out = states[:, -1] if self.copy_last else self.z[:, self.t]
+        self.t += 1
+        return out
+
+
+class ScriptedR(torch.nn.Module):
+    """R whose reward logits are given, termination always predicted off; reads (z_t, a_t)."""
+
+    pair = False
+
+    def __init__(self, reward_logits: torch.Tensor) -> None:
+        super().__init__()
+        self.reward_logits = reward_logits
+
+    def forward(self, z, action, nxt=None):
+        b, t = action.shape
+        end = torch.tensor([5.0, -5.0]).expand(b, t, 2)
+        return self.reward_logits[:, :t], end, None
+
+
+def segments(b: int = 3, length: int = 10) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(0)
+    reward = torch.zeros(b, length - 1)
+    reward[:, -1] = torch.tensor([1.0, -1.0, 1.0])[:b]
+    terminated = torch.zeros(b, length - 1, dtype=torch.bool)
+    terminated[:, -1] = True
+    return {"obs": torch.zeros(b, length, 3, 8, 8, dtype=torch.uint8), "reward": reward, "terminated": terminated,
+            "action": torch.randint(0, 3, (b, length - 1), generator=g)}
+
+
+def test_oracle_dynamics_has_zero_latent_error_and_copying_the_last_state_has_the_hand_computed_error():
+    z = torch.randn(3, 10, 2, 4, 4, generator=torch.Generator().manual_seed(1))  # (B, L, *S)
+    seg = segments()
+    logits = torch.zeros(3, 9, 3)
+    world_model = SimpleNamespace(dynamics=Oracle(z), reward_end=ScriptedR(logits), encode=lambda obs: z)
+    report = open_loop_report(world_model, seg)
+    assert report["latent_error"] == [0.0] * 6
+    assert report["imagined"] == report["real"]
+    world_model.dynamics = Oracle(z, copy_last=True)
+    report = open_loop_report(world_model, seg)
+    variance = z[:, N:].var()
+    expected = [float(((z[:, N - 1] - z[:, N + k]) ** 2).mean() / variance) for k in range(6)]
+    assert report["latent_error"] == pytest.approx(expected, rel=1e-6)
+    assert report["latent_error"][0] > 0
+
+
+def test_imagine_open_loop_conditions_each_step_on_the_previous_n_states_and_their_actions():
+    seen = []
+
+    class Spy(Oracle):
+        def imagine_step(self, states, actions, generator=None):
+            seen.append((states.clone(), actions.clone()))
+            return super().imagine_step(states, actions, generator)
+
+    z = torch.arange(2 * 7, dtype=torch.float32).reshape(2, 7, 1)  # (B, L, S)
+    action = torch.arange(2 * 6).reshape(2, 6)
+    imagine_open_loop(Spy(z), z, action)
+    assert len(seen) == 3
+    for k, (states, actions) in enumerate(seen):
+        assert torch.equal(states, z[:, k:k + N]) and torch.equal(actions, action[:, k:k + N])
+
+
+def test_reward_scores_count_only_non_zero_rewards_and_terminal_steps():
+    seg = segments()
+    logits = torch.full((3, 9, 3), -5.0)
+    logits[..., 0] = 5.0  # every step says -1: wrong on the zero-reward steps, which do not count
+    logits[0, -1] = torch.tensor([-5.0, -5.0, 5.0])  # segment 0's final +1 right, segment 2's wrong
+    world_model = SimpleNamespace(reward_end=ScriptedR(logits))
+    scores = reward_end_scores(world_model, torch.zeros(3, 10, 1), seg, first=N)
+    assert scores["reward_accuracy"] == pytest.approx(2 / 3)  # +1 right, -1 right, +1 wrong
+    assert scores["end_accuracy"] == 0.0 and scores["no_end_accuracy"] == 1.0
+    p = torch.softmax(torch.tensor([5.0, -5.0, -5.0]), 0)
+    per_step = float(p[2] - p[0])  # every step but segment 0's last
+    assert scores["predicted_return"] == pytest.approx((3 * 5 * per_step - per_step + 1 * (-per_step)) / 3, rel=1e-5)
+
+
+def test_flat_logs_leave_out_measures_without_examples():
+    report = {"latent_error": [0.5, 0.25], "real": {"reward_accuracy": math.nan, "predicted_return": 0.0},
+              "imagined": {"reward_accuracy": 1.0, "predicted_return": 0.5}, "true_return": 1.0}
+    logs = flat_logs(report)
+    assert logs == {"diagnostics/latent_error_step1": 0.5, "diagnostics/latent_error_step2": 0.25,
+                    "diagnostics/predicted_return_real": 0.0, "diagnostics/reward_accuracy_imagined": 1.0,
+                    "diagnostics/predicted_return_imagined": 0.5, "diagnostics/true_return": 1.0}
+
+
+def test_segments_come_from_whole_episodes_that_are_long_enough(tmp_path):
+    replay = EpisodeReplay(tmp_path, (2, 2, 3))
+    for length, value in ((3, 10), (9, 100)):  # the short episode can never hold a 10-frame segment
+        replay.start_episode(np.full((2, 2, 3), value, np.uint8))
+        for t in range(length):
+            replay.add_step(t % 3, float(t == length - 1), t == length - 1, False, np.full((2, 2, 3), value + t + 1, np.uint8))
+    seg = open_loop_segments(replay, np.random.default_rng(0), 5, 10)
+    assert seg["obs"].shape == (5, 10, 3, 2, 2)
+    assert (seg["obs"][:, :, 0, 0, 0] == torch.arange(100, 110)).all()  # the long episode, frame after frame
+    assert (seg["reward"][:, -1] == 1).all() and seg["terminated"][:, -1].all() and not seg["terminated"][:, :-1].any()
+    assert open_loop_segments(replay, np.random.default_rng(0), 5, 11) is None
+
+
+def final_state(run: Path) -> dict[str, torch.Tensor]:
+    return torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+
+
+def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learns_without_them(tmp_path):
+    with_diagnostics, without = tmp_path / "with", tmp_path / "without"
+    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(with_diagnostics))
+    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(without), "--diagnostics.every_n_epochs", "0")
+    with (with_diagnostics / "csv" / "metrics.csv").open() as f:
+        rows = [row for row in csv.DictReader(f) if row.get("diagnostics/latent_error_step1")]
+    assert len(rows) == 2  # one per epoch
+    for row in rows:
+        errors = [float(row[f"diagnostics/latent_error_step{k}"]) for k in range(1, 7)]
+        assert all(e > 0 and math.isfinite(e) for e in errors)
+        for source in ("real", "imagined"):
+            assert 0 <= float(row[f"diagnostics/reward_accuracy_{source}"]) <= 1
+            assert 0 <= float(row[f"diagnostics/end_accuracy_{source}"]) <= 1
+        # a 10-frame Catch segment is a whole episode: one reward of +-1, at its last step; 8 segments
+        assert float(row["diagnostics/true_return"]) * 4 in {-4.0, -3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0, 4.0}
+    with (without / "csv" / "metrics.csv").open() as f:
+        assert not any(k.startswith("diagnostics/") for k in next(csv.reader(f)))
+    a, b = final_state(with_diagnostics), final_state(without)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
