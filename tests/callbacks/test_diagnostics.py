@@ -27,9 +27,6 @@ class Oracle:
     def __init__(self, z: torch.Tensor, copy_last: bool = False) -> None:
         self.z, self.copy_last, self.t = z, copy_last, N
 
-    def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        return self.z
-
     def imagine_step(self, states: torch.Tensor, actions: torch.Tensor, generator=None) -> torch.Tensor:
         out = states[:, -1] if self.copy_last else self.z[:, self.t]
         self.t += 1
@@ -103,8 +100,8 @@ def test_reward_scores_count_only_non_zero_rewards_and_terminal_steps():
     assert scores["reward_accuracy"] == pytest.approx(2 / 3)  # +1 right, -1 right, +1 wrong
     assert scores["end_accuracy"] == 0.0 and scores["no_end_accuracy"] == 1.0
     p = torch.softmax(torch.tensor([5.0, -5.0, -5.0]), 0)
-    per_step = float(p[2] - p[0])  # every step but segment 0's last
-    assert scores["predicted_return"] == pytest.approx((3 * 5 * per_step - per_step + 1 * (-per_step)) / 3, rel=1e-5)
+    per_step = float(p[2] - p[0])  # each of the 3 x 5 scored steps but segment 0's last, which gives -per_step
+    assert scores["predicted_return"] == pytest.approx((14 * per_step - per_step) / 3, rel=1e-5)
 
 
 def test_flat_logs_leave_out_measures_without_examples():

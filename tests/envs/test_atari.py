@@ -1,4 +1,4 @@
-"""The Atari100k env factory against the protocol of DESIGN.md §3, on real ALE games."""
+"""The env factory against the Atari100k protocol (docs/environments.md), on real ALE games."""
 
 from __future__ import annotations
 
