@@ -1,6 +1,7 @@
 """Probe a trained Catch run per ball column: the policy's test return, and what R predicts for a catch and a miss.
 
-    python tools/catch_probe.py RUN [--episodes 100] [--json]
+    python tools/catch_probe.py RUN [--ckpt last] [--episodes 100] [--json]
+    python tools/catch_probe.py RUN --ckpt epoch0009      # the periodic checkpoint after the 10th epoch
 
 For each of Catch's 5 columns: the mean test return of the run's policy (`jedi evaluate`'s episodes, seeds
 0..episodes-1, grouped by the column the ball falls in), and R's probability of reward +1 on the final step of
@@ -24,7 +25,7 @@ import torch
 import yaml
 
 from jedi.agent import Agent
-from jedi.diagnostics import imagine_open_loop
+from jedi.diagnostics import imagine_open_loop, reward_end_predictions
 from jedi.envs import make_env
 from jedi.envs.catch import COLUMNS, ROWS, SIZE
 from jedi.envs.evaluate import run_episodes
@@ -57,28 +58,28 @@ def trajectory(column: int, target: int, size: int) -> tuple[np.ndarray, np.ndar
 def final_reward_probability(agent: Agent, frames: np.ndarray, actions: np.ndarray) -> tuple[float, float]:
     """R's p(reward = +1) at the last step on the real latents, and on D's imagined latents (mean of samples)."""
     wm = agent.world_model
-    dynamics, reward_end = wm.dynamics, wm.reward_end
+    dynamics = wm.dynamics
     z = wm.encode(torch.from_numpy(frames).permute(0, 3, 1, 2)[None])  # (1, STEPS + 1, *S)
     a = torch.from_numpy(actions)[None]  # (1, STEPS)
 
     def p_catch(latents: torch.Tensor) -> float:
-        logits, _, _ = reward_end(latents[:, :-1], a, latents[:, 1:] if reward_end.pair else None)  # (1, STEPS, 3)
-        return float(logits[0, -1].softmax(-1)[2])
+        reward_probs, _ = reward_end_predictions(wm, latents, a)  # (1, STEPS, 3)
+        return float(reward_probs[0, -1, 2])
 
     imagined = [p_catch(imagine_open_loop(dynamics, z, a)) for _ in range(IMAGINED_SAMPLES)]
     return p_catch(z), float(np.mean(imagined))
 
 
-def probe(run: Path, episodes: int) -> dict[str, Any]:
-    """Per-column test return and R's catch probabilities of the run's last checkpoint."""
+def probe(run: Path, episodes: int, ckpt: str = "last") -> dict[str, Any]:
+    """Per-column test return and R's catch probabilities of the run's checkpoint `ckpt` (a name in checkpoints/)."""
     torch.set_num_threads(2)
     torch.manual_seed(0)  # D's imagined samples
-    agent = Agent.load_from_checkpoint(run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True).eval()
+    agent = Agent.load_from_checkpoint(run / "checkpoints" / f"{ckpt}.ckpt", map_location="cpu", weights_only=True).eval()
     size = int((yaml.safe_load((run / "config.yaml").read_text())["data"].get("env") or {}).get("size", SIZE))
     results = run_episodes(agent.evaluation_policy(0), "Catch", episodes=episodes, num_envs=10, seed=0, size=size)
     env = make_env("Catch", train=False, size=size)
     columns = [ball_column(env, k) for k in range(episodes)]
-    out: dict[str, Any] = {"run": str(run), "mean_return": float(np.mean([r.ret for r in results])), "columns": {}}
+    out: dict[str, Any] = {"run": str(run), "ckpt": ckpt, "mean_return": float(np.mean([r.ret for r in results])), "columns": {}}
     for c in range(COLUMNS):
         returns = [r.ret for r, col in zip(results, columns, strict=True) if col == c]
         row: dict[str, Any] = {"episodes": len(returns), "return": float(np.mean(returns)) if returns else None}
@@ -94,17 +95,19 @@ def main() -> int:
     """Probe one run and print a table or JSON."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path, help="a Catch run directory (with checkpoints/last.ckpt)")
+    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints, without .ckpt (default last)")
     p.add_argument("--episodes", type=int, default=100, help="test episodes (default 100, as jedi evaluate)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args()
-    if not (a.run / "checkpoints" / "last.ckpt").is_file() or not (a.run / "config.yaml").is_file():
-        print(f"catch_probe: {a.run} is not a run directory (needs config.yaml and checkpoints/last.ckpt)", file=sys.stderr)
+    ckpt = a.run / "checkpoints" / f"{a.ckpt.removesuffix('.ckpt')}.ckpt"
+    if not ckpt.is_file() or not (a.run / "config.yaml").is_file():
+        print(f"catch_probe: {a.run} is not a run directory with config.yaml and {ckpt.relative_to(a.run)}", file=sys.stderr)
         return 2
-    out = probe(a.run, a.episodes)
+    out = probe(a.run, a.episodes, ckpt.stem)
     if a.json:
         print(json.dumps(out, indent=2))
         return 0
-    print(f"{out['run']}: mean test return {out['mean_return']:.2f} over {a.episodes} episodes")
+    print(f"{out['run']} ({out['ckpt']}): mean test return {out['mean_return']:.2f} over {a.episodes} episodes")
     print("column  episodes  return   p(+1) catch: R real  R imagined   p(+1) miss: R real  R imagined")
     for c, row in out["columns"].items():
         ret = f"{row['return']:+.2f}" if row["return"] is not None else "   - "

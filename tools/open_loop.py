@@ -2,6 +2,7 @@
 
     python tools/open_loop.py runs/Catch-seed1                          # the config's schedule, 200 segments
     python tools/open_loop.py runs/Catch-seed1 --schedules 3:0.002,2:0.283,1:0.002 --json
+    python tools/open_loop.py runs/Catch-seed1 --ckpt epoch0009      # a periodic checkpoint, with its replay
 
 From each of `--segments` random real segments, D is conditioned on the first `num_conditioning` encoded frames
 and the real actions and imagines the next `--steps` latents open loop (each from its own earlier predictions);
@@ -10,7 +11,8 @@ per schedule: the imagined latents' mean squared error against the encoded real 
 real latents' variance, at each imagined step; and R's accuracy on the segment's non-zero real rewards, from the
 imagined latents and (for reference) from the encoded real ones; `--json` adds R's termination accuracy and its
 predicted return against the true one. It is `jedi.diagnostics.open_loop_report`, which `jedi fit` logs every epoch
-as `diagnostics/*` (docs/diagnostics.md). Loads `checkpoints/last.ckpt` (weights_only).
+as `diagnostics/*` (docs/diagnostics.md). Loads `checkpoints/<--ckpt>.ckpt` (weights_only; default `last`) and
+the replay as it stood at that checkpoint.
 """
 
 from __future__ import annotations
@@ -66,16 +68,17 @@ def schedule(text: str) -> tuple[int, float]:
 def main() -> int:
     """Measure each schedule on the same segments; print a table or JSON."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("run", type=Path, help="a run directory (checkpoints/last.ckpt, replay/)")
+    p.add_argument("run", type=Path, help="a run directory (checkpoints/, replay/)")
     p.add_argument("--schedules", type=lambda s: [schedule(x) for x in s.split(",")], default=None,
                    help="comma-separated N:SIGMA_MIN (default: the run's own sampler)")
     p.add_argument("--segments", type=int, default=200, help="random real segments")
     p.add_argument("--steps", type=int, default=6, help="imagined steps per segment")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints, without .ckpt (default last)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args()
     set_cpu_threads()
-    ckpt_path = a.run / "checkpoints" / "last.ckpt"
+    ckpt_path = a.run / "checkpoints" / f"{a.ckpt.removesuffix('.ckpt')}.ckpt"
     if not ckpt_path.is_file():
         raise SystemExit(f"open_loop: no checkpoint at {ckpt_path}")
     checkpoint = torch.load(ckpt_path, map_location="cpu", weights_only=True)

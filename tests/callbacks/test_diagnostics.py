@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -16,6 +19,7 @@ from jedi.diagnostics import flat_logs, imagine_open_loop, open_loop_report, ope
 from tests.test_fit_command import jedi
 
 TINY_CATCH = Path(__file__).with_name("tiny_catch.yaml")
+ROOT = Path(__file__).resolve().parents[2]
 N = 4  # conditioning states
 
 
@@ -130,10 +134,20 @@ def final_state(run: Path) -> dict[str, torch.Tensor]:
     return torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
 
 
-def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learns_without_them(tmp_path):
-    with_diagnostics, without = tmp_path / "with", tmp_path / "without"
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(with_diagnostics))
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(without), "--diagnostics.every_n_epochs", "0")
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory) -> tuple[Path, Path]:
+    """Two fits of tiny Catch with a checkpoint every epoch: with the diagnostics, and without them."""
+    root = tmp_path_factory.mktemp("diagnostics")
+    with_diagnostics, without = root / "with", root / "without"
+    periodic = ("--periodic_checkpoint.every_n_epochs", "1")
+    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(with_diagnostics), *periodic)
+    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(without), *periodic,
+         "--diagnostics.every_n_epochs", "0")
+    return with_diagnostics, without
+
+
+def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learns_without_them(tiny_runs):
+    with_diagnostics, without = tiny_runs
     with (with_diagnostics / "csv" / "metrics.csv").open() as f:
         rows = [row for row in csv.DictReader(f) if row.get("diagnostics/latent_error_step1")]
     assert len(rows) == 2  # one per epoch
@@ -149,3 +163,21 @@ def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learn
         assert not any(k.startswith("diagnostics/") for k in next(csv.reader(f)))
     a, b = final_state(with_diagnostics), final_state(without)
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_open_loop_tool_reads_a_periodic_checkpoint_with_the_replay_it_was_saved_with(tiny_runs):
+    """tools/open_loop.py --ckpt: the epoch-1 checkpoint's replay is the one of its epoch, not the grown one on disk."""
+    run, _ = tiny_runs
+    sys.path.insert(0, str(ROOT / "tools"))
+    from open_loop import replay_of
+
+    def steps(name: str) -> int:
+        return int(replay_of(run, torch.load(run / "checkpoints" / f"{name}.ckpt", weights_only=True)).lengths.sum())
+
+    assert steps("epoch0000") < steps("last")
+    tool = [sys.executable, str(ROOT / "tools" / "open_loop.py"), str(run), "--segments", "4", "--json"]
+    report = json.loads(subprocess.run([*tool, "--ckpt", "epoch0000"], capture_output=True, text=True, check=True).stdout)
+    (errors,) = [r["latent_error"] for r in report.values()]
+    assert len(errors) == 6 and all(e > 0 and math.isfinite(e) for e in errors)
+    missing = subprocess.run([*tool, "--ckpt", "epoch0042"], capture_output=True, text=True)
+    assert missing.returncode != 0 and "epoch0042.ckpt" in missing.stderr.strip().splitlines()[-1]
