@@ -1,6 +1,6 @@
 """`python -m jedi` is the `jedi` command."""
 
 
-from jedi.cli import console
+from jedi.cli.main import console
 
 console()

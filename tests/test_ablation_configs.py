@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from jedi.fit_command import main, make_cli
+from jedi.cli.fit import main, make_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE, DEBUG = ROOT / "configs" / "jedi.yaml", ROOT / "configs" / "debug.yaml"

@@ -5,9 +5,9 @@ import io
 import numpy as np
 import torch
 
-from jedi.agent_policy import AgentPolicy
-from jedi.models.actor_critic import ActorCriticNet
-from jedi.world_model import RewardEndConfig, WorldModel
+from jedi.agent.policy import AgentPolicy
+from jedi.agent.world_model import RewardEndConfig, WorldModel
+from jedi.models.actor_critic_net import ActorCriticNet
 from tests.models.tiny import FRAME, tiny_dynamics
 
 

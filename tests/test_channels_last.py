@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from jedi.agent import Agent
+from jedi.agent.agent import Agent
 from tests.models.tiny import random_batch, randomize_output_layer, tiny_dynamics
 
 

@@ -17,7 +17,7 @@ import diamond_parity as dp  # noqa: E402
 import parity_ours as ours  # noqa: E402
 from parity_inputs import SIZES, agent_frames  # noqa: E402
 
-from jedi.fit_command import main, make_cli  # noqa: E402
+from jedi.cli.fit import main, make_cli  # noqa: E402
 from jedi.models.diamond_state import agent_state_dict  # noqa: E402
 
 DATA = ROOT / "tests" / "data"

@@ -59,7 +59,7 @@ def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
 
 def test_the_checkpoint_loads_with_weights_only_and_rebuilds_the_agent_bit_identically(debug_run):
     run, _ = debug_run
-    from jedi.agent import Agent
+    from jedi.agent.agent import Agent
 
     checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
     agent = Agent.load_from_checkpoint(run / "checkpoints" / "last.ckpt", weights_only=True)

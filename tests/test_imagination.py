@@ -4,10 +4,10 @@ import pytest
 import torch
 from torch import nn
 
-from jedi.actor_critic import ActorCritic, ActorCriticConfig
-from jedi.imagination import ImaginationStream, cycling_starts
+from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent.imagination import ImaginationStream, cycling_starts
+from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.models.returns import lambda_returns
-from jedi.world_model import RewardEndConfig, WorldModel
 from tests.models.tiny import random_batch, tiny_dynamics
 
 

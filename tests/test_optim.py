@@ -3,13 +3,13 @@
 import pytest
 import torch
 
-from jedi.optim import OptimConfig, component_optimizer, linear_warmup, no_decay_ids
-from jedi.world_model import WorldModel, WorldModelOptim
+from jedi.agent.optim import OptimConfig, component_optimizer, linear_warmup, no_decay_ids
+from jedi.agent.world_model import WorldModel, WorldModelOptim
 from tests.models.tiny import tiny_dynamics
 
 
 def world_model() -> WorldModel:
-    from jedi.world_model import RewardEndConfig
+    from jedi.agent.world_model import RewardEndConfig
 
     return WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16), WorldModelOptim())
 
@@ -78,7 +78,7 @@ def test_paper_defaults_for_each_component():
     optim = WorldModelOptim()
     assert (optim.dynamics.warmup_steps, optim.dynamics.max_grad_norm, optim.dynamics.weight_decay) == (1000, 1.0, 0.01)
     assert (optim.reward_end.warmup_steps, optim.reward_end.max_grad_norm) == (100, 100.0)
-    from jedi.actor_critic import ActorCriticConfig
+    from jedi.agent.actor_critic import ActorCriticConfig
 
     ac = ActorCriticConfig()
     assert (ac.optim.weight_decay, ac.optim.warmup_steps, ac.optim.max_grad_norm) == (0.0, 100, 100.0)

@@ -9,9 +9,9 @@ import time
 
 import pytest
 
-from jedi.run_lock import RunLockedError, holder, lock_run, wait_until_unlocked
+from jedi.run.lock import RunLockedError, holder, lock_run, wait_until_unlocked
 
-HOLD = ("import sys, time; from pathlib import Path; from jedi.run_lock import lock_run; "
+HOLD = ("import sys, time; from pathlib import Path; from jedi.run.lock import lock_run; "
         "h = lock_run(Path(sys.argv[1])); print('locked', flush=True); time.sleep(600)")
 
 

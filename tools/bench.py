@@ -54,7 +54,7 @@ def build_agent(configs: list[Path], channels_last: bool = False) -> Any:
     import yaml
     from jsonargparse import ArgumentParser
 
-    from jedi.agent import Agent
+    from jedi.agent.agent import Agent
 
     parser = ArgumentParser(exit_on_error=False, parser_mode="omegaconf")
     parser.add_class_arguments(Agent, "model")
@@ -157,7 +157,7 @@ def select_device() -> tuple[bool, Any]:
     """(CUDA present, the device to measure on), with CPU threads set as `jedi fit` sets them."""
     import torch
 
-    from jedi.fit_command import set_cpu_threads
+    from jedi.cli.fit import set_cpu_threads
 
     set_cpu_threads()
     cuda = torch.cuda.is_available()
@@ -178,7 +178,7 @@ def make_steps(agent: Any, optims: dict[str, Any], batches: dict[str, dict[str, 
     """One call of each measured step: the three updates and 15 imagined steps, on the benchmark's batches."""
     import torch
 
-    from jedi.imagination import ImaginationStream, cycling_starts
+    from jedi.agent.imagination import ImaginationStream, cycling_starts
 
     wm, ac = agent.world_model, agent.actor_critic
     starts = cycling_starts(batches["actor_critic"])

@@ -29,8 +29,9 @@ import torch
 from gymnasium.vector import SyncVectorEnv
 from torch import nn
 
-from jedi.envs import CATCH, make_env, resolve_game, run_episodes
-from jedi.policy import Policy, RandomPolicy
+from jedi.envs import make_env, run_episodes
+from jedi.envs.policy import Policy, RandomPolicy
+from jedi.games import CATCH, resolve_game
 
 
 class ConvPolicy(nn.Module):
@@ -68,7 +69,7 @@ def make_policy(kind: str, num_actions: int) -> Policy:
         return RandomPolicy(num_actions, seed=0)
     if kind == "cnn":
         return ConvPolicy(num_actions)
-    from jedi.agent import Agent
+    from jedi.agent.agent import Agent
 
     torch.manual_seed(0)
     return Agent(num_actions).evaluation_policy(seed=0)

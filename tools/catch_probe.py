@@ -24,11 +24,11 @@ import numpy as np
 import torch
 import yaml
 
-from jedi.agent import Agent
-from jedi.diagnostics import imagine_open_loop, reward_end_predictions
+from jedi.agent.agent import Agent
+from jedi.agent.open_loop import imagine_open_loop, reward_end_predictions
 from jedi.envs import make_env
 from jedi.envs.catch import COLUMNS, ROWS, SIZE
-from jedi.envs.evaluate import run_episodes
+from jedi.envs.episodes import run_episodes
 
 STEPS = ROWS - 1  # steps of a Catch episode
 IMAGINED_SAMPLES = 8

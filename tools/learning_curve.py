@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from jedi.run.scores import SCORES_FILE
+
 
 def read_run(run: Path, keys: Sequence[str] = ()) -> dict[str, Any]:
     """Per-epoch env steps, training return, epoch time and the means of `keys` of a run, and its final evaluation."""
@@ -30,7 +32,7 @@ def read_run(run: Path, keys: Sequence[str] = ()) -> dict[str, Any]:
             for k, v in row.items():
                 if v and k != "epoch":
                     entry.setdefault(k, []).append(float(v))
-    scores = run / "scores.json"
+    scores = run / SCORES_FILE
     final = json.loads(scores.read_text()) if scores.is_file() else None
     means = {e: {k: sum(v) / len(v) for k, v in m.items()} for e, m in epochs.items()}
     curve = [{"epoch": e + 1, "env_steps": m.get("env/steps"), "return": m.get("env/return"), "epoch_s": m.get("time/epoch_s")}

@@ -10,7 +10,7 @@ a schedule `N:SIGMA_MIN` is N sampler calls on the Karras levels from sigma_max 
 per schedule: the imagined latents' mean squared error against the encoded real frames, as a fraction of the
 real latents' variance, at each imagined step; and R's accuracy on the segment's non-zero real rewards, from the
 imagined latents and (for reference) from the encoded real ones; `--json` adds R's termination accuracy and its
-predicted return against the true one. It is `jedi.diagnostics.open_loop_report`, which `jedi fit` logs every epoch
+predicted return against the true one. It is `jedi.agent.open_loop.open_loop_report`, which `jedi fit` logs every epoch
 as `diagnostics/*` (docs/diagnostics.md). Loads `checkpoints/<--ckpt>.ckpt` (weights_only; default `last`) and
 the replay as it stood at that checkpoint.
 """
@@ -30,11 +30,11 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from jedi.agent import Agent  # noqa: E402
+from jedi.agent.agent import Agent  # noqa: E402
+from jedi.agent.open_loop import open_loop_report, open_loop_segments  # noqa: E402
+from jedi.agent.world_model import WorldModel  # noqa: E402
+from jedi.cli.fit import set_cpu_threads  # noqa: E402
 from jedi.datamodules.replay import EpisodeReplay  # noqa: E402
-from jedi.diagnostics import open_loop_report, open_loop_segments  # noqa: E402
-from jedi.fit_command import set_cpu_threads  # noqa: E402
-from jedi.world_model import WorldModel  # noqa: E402
 
 
 def replay_of(run: Path, checkpoint: dict[str, Any]) -> EpisodeReplay:

@@ -10,14 +10,14 @@ from typing import Any
 import torch
 from parity_inputs import ROOT, SEED, SEGMENT_CASES, SEGMENT_LENGTHS, grads, make_inputs
 
-from jedi.actor_critic import ActorCriticConfig, state_encoder
-from jedi.imagination import ImaginationStream
-from jedi.models.actor_critic import ActorCriticNet
+from jedi.agent.actor_critic import ActorCriticConfig, state_encoder
+from jedi.agent.imagination import ImaginationStream
+from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.models.actor_critic_loss import actor_critic_loss
+from jedi.models.actor_critic_net import ActorCriticNet
 from jedi.models.diamond_state import actor_critic_key, denoiser_key, mapped, reward_end_keys, small_encoder_key
 from jedi.models.dynamics import LatentDiffusion, PixelDiffusion
 from jedi.models.returns import lambda_returns
-from jedi.world_model import RewardEndConfig, WorldModel
 
 BASE, PIXEL = ROOT / "configs" / "jedi.yaml", ROOT / "configs" / "ablations" / "pixel_diffusion.yaml"
 
@@ -149,7 +149,7 @@ def our_configs() -> dict[str, dict[str, Any]]:
     """configs/jedi.yaml and the pixel baseline over it, parsed as `jedi fit` parses them, as {dotted key: value}."""
     import tempfile
 
-    from jedi.fit_command import make_cli
+    from jedi.cli.fit import make_cli
 
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -177,7 +177,7 @@ def our_structure() -> dict[str, Any]:
     sys.path.insert(0, str(ROOT / "tools"))
     from bench import VARIANTS, build_agent
 
-    from jedi.optim import no_decay_ids
+    from jedi.agent.optim import no_decay_ids
 
     jedi, pixel = build_agent(VARIANTS["jedi"]), build_agent(VARIANTS["pixel_diffusion"])
     modules = {"pixel/denoiser": pixel.world_model.dynamics.denoiser, "pixel/reward_end": pixel.world_model.reward_end,

@@ -26,7 +26,7 @@ from jedi.ablate.grid import (
 from jedi.ablate.local import run_local
 from jedi.ablate.ray_launcher import RayOptions, RayStartError, import_ray, run_ray
 from jedi.ablate.table import FAILED, PENDING, SKIPPED, GridDisplay, Status, counts, render
-from jedi.scoring.games import UnknownGameError
+from jedi.games import UnknownGameError
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 1, 2, 130
 RAY_FLAGS = ("address", "gpus_per_cell", "cpus_per_cell", "max_retries")

@@ -6,12 +6,12 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from jedi.envs.games import resolve_game
+from jedi.games import resolve_game
+from jedi.run.scores import SCORES_FILE
 from jedi.scoring.subsets import derive_split
 
 BASE_VARIANT = "jedi"  # the base config alone, no variant config
 SUBSETS = {"ao": "agent_optimal", "ho": "human_optimal", "all": "all"}
-SCORES_FILE = "scores.json"
 LOG_FILE = "fit.log"
 GRID_FLAGS = ("--config", "--data.game", "--seed_everything", "--trainer.default_root_dir", "--ckpt_path")
 

@@ -14,7 +14,7 @@ from datetime import datetime
 
 from jedi.ablate.grid import Cell, cell_command, is_finished, resumes
 from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Status
-from jedi.run_lock import wait_until_unlocked
+from jedi.run.lock import wait_until_unlocked
 
 POLL_S = 1.0
 STOP_GRACE_S = 30.0  # a fit stopped by SIGTERM gets this long before SIGKILL

@@ -15,7 +15,7 @@ from torch.utils.data import DataLoader, IterableDataset
 
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
-from jedi.envs.games import resolve_game
+from jedi.games import resolve_game
 
 # PhaseBatches defines __len__ so progress bars know the epoch's length; it is exact here (num_workers=0).
 warnings.filterwarnings("ignore", message="Your `IterableDataset` has `__len__` defined")

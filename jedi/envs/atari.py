@@ -1,14 +1,22 @@
-"""`make_atari_env`: one Atari100k game under the paper's protocol (docs/environments.md)."""
+"""`make_atari_env`: one Atari100k game under the paper's protocol (docs/environments.md); `ale_id`, its ALE env id."""
 
 from __future__ import annotations
 
 import ale_py
 import gymnasium
 
-from jedi.envs.games import ale_id
 from jedi.envs.wrappers import FrameSkip, LifeLoss, MaxPoolFrameSkip, NoopReset, ResizeObservation, SeedFirstReset
+from jedi.games import CATCH, UnknownGameError, resolve_game
 
 gymnasium.register_envs(ale_py)
+
+
+def ale_id(game: str) -> str:
+    """The gymnasium id of an Atari100k game's ALE v5 environment (`"Pong"` -> `"ALE/Pong-v5"`)."""
+    name = resolve_game(game)
+    if name == CATCH:
+        raise UnknownGameError(f"{game!r} is not an Atari100k game; make_env(\"Catch\") makes Catch")
+    return f"ALE/{name}-v5"
 
 
 def make_atari_env(

@@ -8,8 +8,8 @@ import gymnasium
 
 from jedi.envs.atari import make_atari_env
 from jedi.envs.catch import CATCH_ID
-from jedi.envs.games import CATCH, resolve_game
 from jedi.envs.wrappers import SeedFirstReset
+from jedi.games import CATCH, resolve_game
 
 
 def make_env(game: str, *, train: bool = True, seed: int | None = None, **kwargs: Any) -> gymnasium.Env:

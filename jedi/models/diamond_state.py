@@ -68,7 +68,7 @@ def small_encoder_key(key: str) -> str:
 
 
 def actor_critic_key(key: str) -> str:
-    """A key of DIAMOND's `ActorCritic` -> ours (`jedi.models.actor_critic.ActorCriticNet`, its CNN as `encoder.0`)."""
+    """A key of DIAMOND's `ActorCritic` -> ours (`jedi.models.actor_critic_net.ActorCriticNet`, its CNN as `encoder.0`)."""
     if key.startswith("encoder.encoder."):
         return "encoder.0." + small_encoder_key(key[len("encoder.encoder."):])
     return _renamed(key, _ACTOR_CRITIC)

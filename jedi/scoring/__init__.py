@@ -3,7 +3,7 @@
 Import-light on purpose: numpy only (no torch, no Lightning), so `jedi report` starts fast.
 """
 
-from jedi.scoring.games import Game, UnknownGameError, canonical_game, games, hns
+from jedi.scoring.hns import hns
 from jedi.scoring.improvement import probability_of_improvement
 from jedi.scoring.io import ScoreFileError, group_runs, load_baselines, read_run_dirs, read_score_file
 from jedi.scoring.profiles import performance_profile
@@ -12,15 +12,11 @@ from jedi.scoring.subsets import Split, derive_split
 from jedi.scoring.summary import IncompleteScoresError, summarize, summarize_all
 
 __all__ = [
-    "Game",
     "IncompleteScoresError",
     "MethodScores",
     "ScoreFileError",
     "Split",
-    "UnknownGameError",
-    "canonical_game",
     "derive_split",
-    "games",
     "group_runs",
     "hns",
     "load_baselines",

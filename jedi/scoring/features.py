@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from jedi.scoring.games import games
+from jedi.games import games
 from jedi.scoring.scores import MethodScores
 
 HIGH_ACTIONS = 18  # games with the full 18-action set count as "high action space" (13 of the 26)

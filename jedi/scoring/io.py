@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from jedi.scoring.games import UnknownGameError, canonical_game, hns, read_data_csv
+from jedi.games import UnknownGameError, canonical_game, read_data_csv
+from jedi.run.scores import SCORES_FILE
+from jedi.scoring.hns import hns
 from jedi.scoring.scores import MethodScores
 
-RUN_FILE = "scores.json"
 RUN_FIELDS = ("method", "game", "seed", "env_steps", "episode_returns", "mean_return")
 
 
@@ -167,9 +168,9 @@ def read_run_dirs(dirs: Iterable[Path]) -> list[Run]:
     for d in dirs:
         if not d.is_dir():
             raise ScoreFileError(f"{d}: not a directory")
-        files = sorted(d.rglob(RUN_FILE))
+        files = sorted(d.rglob(SCORES_FILE))
         if not files:
-            raise ScoreFileError(f"{d}: no {RUN_FILE} found under this directory")
+            raise ScoreFileError(f"{d}: no {SCORES_FILE} found under this directory")
         for path in files:
             runs.extend(read_json_runs(path))
     return runs

@@ -7,9 +7,9 @@ import json
 import sys
 from pathlib import Path
 
+from jedi.games import UnknownGameError
 from jedi.scoring.bootstrap import DEFAULT_CONFIDENCE, DEFAULT_REPS
 from jedi.scoring.features import feature_means
-from jedi.scoring.games import UnknownGameError
 from jedi.scoring.improvement import probability_of_improvement
 from jedi.scoring.io import ScoreFileError, group_runs, load_baselines, read_run_dirs, read_score_file
 from jedi.scoring.scores import MethodScores

@@ -7,7 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from jedi.scoring.games import canonical_game, games, hns
+from jedi.games import canonical_game, games
+from jedi.scoring.hns import hns
 
 
 @dataclass(frozen=True)

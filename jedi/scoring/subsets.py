@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from jedi.scoring.games import games, hns, read_data_csv
+from jedi.games import games, read_data_csv
+from jedi.scoring.hns import hns
 
 SUBSETS = ("all", "agent_optimal", "human_optimal")
 DEFAULT_THRESHOLD = 0.75

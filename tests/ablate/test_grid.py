@@ -16,7 +16,7 @@ from jedi.ablate import local
 from jedi.ablate.command import main
 from jedi.ablate.grid import GridError, cell_command, expand_grid, parse_games, parse_seeds, parse_variants
 from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Progress, Status, last_progress, parse_progress
-from jedi.scoring.games import UnknownGameError, games
+from jedi.games import UnknownGameError, games
 from jedi.scoring.subsets import derive_split
 
 ROOT = Path(__file__).resolve().parents[2]

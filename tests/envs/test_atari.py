@@ -7,8 +7,8 @@ import gymnasium
 import numpy as np
 import pytest
 
-from jedi.envs import ATARI100K, ale_id, make_atari_env, make_env
-from jedi.scoring.games import UnknownGameError, games
+from jedi.envs import ale_id, make_atari_env, make_env
+from jedi.games import ATARI100K, UnknownGameError, games
 
 BREAKOUT_NOOP, BREAKOUT_FIRE = 0, 1
 MSPACMAN_LEFT = 3

@@ -8,7 +8,7 @@ import pytest
 
 from jedi.envs import CATCH_ID, evaluate, make_env
 from jedi.envs.catch import BALL_RGB, COLUMNS, PADDLE_RGB, ROWS
-from jedi.policy import RandomPolicy
+from jedi.envs.policy import RandomPolicy
 
 LEFT, STAY, RIGHT = 0, 1, 2
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from jedi.envs import ATARI100K, make_env
+from jedi.envs import make_env
 from jedi.envs.snapshot import env_state, restore_env_state
+from jedi.games import ATARI100K
 
 
 def roll(env, actions):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from jedi.scoring.games import read_data_csv
+from jedi.games import read_data_csv
 from jedi.scoring.io import load_baselines
 from jedi.scoring.scores import MethodScores
 from jedi.scoring.subsets import Split, derive_split

@@ -5,7 +5,8 @@ import filecmp
 import numpy as np
 import pytest
 
-from jedi.scoring.games import UnknownGameError, canonical_game, games, hns
+from jedi.games import UnknownGameError, canonical_game, games
+from jedi.scoring.hns import hns
 
 from .conftest import SHARED_BASELINES
 
@@ -22,7 +23,7 @@ def test_26_games_with_reference_scores_and_metadata():
 def test_shipped_data_is_the_papers_tables():
     from importlib import resources
 
-    data = resources.files("jedi.scoring") / "data"
+    data = resources.files("jedi") / "data"
     for src in SHARED_BASELINES.glob("*.csv"):
         assert filecmp.cmp(src, str(data / src.name), shallow=False), src.name
 

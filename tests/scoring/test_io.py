@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from jedi.scoring.games import hns
+from jedi.scoring.hns import hns
 from jedi.scoring.io import ScoreFileError, group_runs, load_baselines, read_run_dirs, read_score_file
 
 from .conftest import write_csv

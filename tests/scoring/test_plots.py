@@ -8,7 +8,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from jedi.scoring.games import games
+from jedi.games import games
 from jedi.scoring.io import load_baselines
 from jedi.scoring.plots import normalized_game_scores, sym_hns_isocurve, write_plots
 from jedi.scoring.scores import MethodScores

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from jedi.scoring.games import games
+from jedi.games import games
 
 from .conftest import write_csv
 
@@ -122,7 +122,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, files, extra, message):
 
 
 def test_report_imports_neither_torch_nor_lightning():
-    code = ("import sys; from jedi.cli import main; main(['report', '--baselines', '--quiet', '--reps', '10']); "
+    code = ("import sys; from jedi.cli.main import main; main(['report', '--baselines', '--quiet', '--reps', '10']); "
             "print(sorted(m for m in ('torch', 'lightning', 'matplotlib') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

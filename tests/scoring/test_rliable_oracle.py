@@ -5,7 +5,7 @@ import pytest
 from rliable import library as rly
 from rliable import metrics as rlm
 
-from jedi.scoring.games import games
+from jedi.games import games
 from jedi.scoring.improvement import probability_of_improvement
 from jedi.scoring.profiles import FULL_TAUS, TRUNCATED_TAUS, performance_profile
 from jedi.scoring.scores import MethodScores

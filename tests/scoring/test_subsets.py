@@ -2,7 +2,8 @@
 
 import pytest
 
-from jedi.scoring.games import games, hns
+from jedi.games import games
+from jedi.scoring.hns import hns
 from jedi.scoring.subsets import average_agent_scores, derive_split
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from jedi.games import games
 from jedi.scoring import metrics
-from jedi.scoring.games import games
 from jedi.scoring.scores import MethodScores
 from jedi.scoring.summary import IncompleteScoresError, summarize, summarize_all
 

@@ -15,9 +15,9 @@ import lightning as L
 import numpy as np
 import torch
 
-from jedi.callbacks import EnvCollector
-from jedi.checkpoint_io import AtomicCheckpointIO
 from jedi.datamodules.online import OnlineReplayDataModule, Phase
+from jedi.run.checkpoints import AtomicCheckpointIO
+from jedi.training.collector import EnvCollector
 
 BUDGET = 130  # first epoch: 50..80 random steps until 10 non-zero rewards; then 20 per epoch
 

@@ -9,8 +9,8 @@ from jedi import __version__
 
 # subcommand -> (module with a `main(argv) -> int`, one-line help)
 COMMANDS = {
-    "fit": ("jedi.fit_command", "train an agent: `jedi fit --config configs/jedi.yaml`; resume with `--ckpt_path last`"),
-    "evaluate": ("jedi.fit_command", "the test protocol on a checkpoint: N episodes, scores.json, --record K GIFs"),
+    "fit": ("jedi.cli.fit", "train an agent: `jedi fit --config configs/jedi.yaml`; resume with `--ckpt_path last`"),
+    "evaluate": ("jedi.cli.fit", "the test protocol on a checkpoint: N episodes, scores.json, --record K GIFs"),
     "ablate": ("jedi.ablate.command", "run a grid of variants x games x seeds (skip finished, resume the rest), then report"),
     "report": ("jedi.scoring.report", "score methods on Atari100k: HNS aggregates, AO/HO subsets, Sym-HNS, CIs, plots"),
 }

@@ -1,21 +1,22 @@
-"""The 26 Atari100k games: reference scores, task metadata, name lookup and HNS."""
+"""The games jedi knows: the 26 Atari100k games (the paper's tables, with reference scores) and Catch; name lookup."""
 
 from __future__ import annotations
 
 import csv
 import difflib
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
+from types import MappingProxyType
 
-import numpy as np
-
-_DATA = resources.files("jedi.scoring") / "data"
+_DATA = resources.files("jedi") / "data"
+CATCH = "Catch"
 
 
 class UnknownGameError(ValueError):
-    """A game name that is not one of the 26 Atari100k games."""
+    """A game name that is not one of the 26 Atari100k games (nor Catch, where Catch is accepted)."""
 
 
 @dataclass(frozen=True)
@@ -31,7 +32,7 @@ class Game:
 
 
 def read_data_csv(filename: str) -> list[dict[str, str]]:
-    """Rows of one of the package's data CSVs (the paper's tables)."""
+    """Rows of one of the package's data CSVs (the paper's tables, in `jedi/data/`)."""
     with (_DATA / filename).open(newline="") as f:
         return list(csv.DictReader(f))
 
@@ -54,6 +55,10 @@ def games() -> dict[str, Game]:
     return table
 
 
+# The 26 Atari100k games by canonical name (action count, Shooter flag, paper subset, reference scores), read-only.
+ATARI100K: Mapping[str, Game] = MappingProxyType(games())
+
+
 def _key(name: str) -> str:
     """Lookup key: lower case, no version suffix, no `ALE/` prefix, no punctuation."""
     name = re.sub(r"^ALE/|NoFrameskip|Deterministic|-v\d+$", "", name.strip(), flags=re.I)
@@ -73,7 +78,7 @@ def closest_name(name: str, candidates: list[str]) -> str | None:
 
 
 def canonical_game(name: str) -> str:
-    """The canonical name of a game given as `MsPacman`, `ms_pacman`, `ALE/MsPacman-v5`, ..."""
+    """The canonical name of an Atari100k game given as `MsPacman`, `ms_pacman`, `ALE/MsPacman-v5`, ..."""
     found = _by_key().get(_key(name))
     if found is None:
         close = closest_name(name, list(games()))
@@ -82,8 +87,25 @@ def canonical_game(name: str) -> str:
     return found
 
 
-def hns(game: str, score: float | np.ndarray) -> float | np.ndarray:
-    """Human-normalized score: (score - random) / (human - random)."""
-    g = games()[canonical_game(game)]
-    normalized = (np.asarray(score, dtype=float) - g.random) / (g.human - g.random)
-    return float(normalized) if normalized.ndim == 0 else normalized
+def valid_game_names() -> list[str]:
+    """Every name `make_env` accepts: Catch, then the 26 Atari100k games in the paper's order."""
+    return [CATCH, *ATARI100K]
+
+
+def resolve_game(name: str) -> str:
+    """The canonical name of any game, Catch included (`"catch"` -> `"Catch"`, `"ALE/ms_pacman-v5"` -> `"MsPacman"`)."""
+    if name.strip().lower() == CATCH.lower():
+        return CATCH
+    try:
+        return canonical_game(name)
+    except UnknownGameError:
+        valid = valid_game_names()
+        close = closest_name(name, valid)
+        hint = f"did you mean {close!r}? " if close else ""
+        raise UnknownGameError(f"unknown game {name!r}; {hint}valid names: {', '.join(valid)}") from None
+
+
+def num_actions(game: str) -> int:
+    """Size of the game's (minimal) action set: 3 for Catch, the Atari100k table's count otherwise."""
+    name = resolve_game(game)
+    return 3 if name == CATCH else ATARI100K[name].num_actions

@@ -9,7 +9,7 @@ import lightning as L
 import numpy as np
 import torch
 
-from jedi.diagnostics import flat_logs, open_loop_report, open_loop_segments
+from jedi.agent.open_loop import flat_logs, open_loop_report, open_loop_segments
 
 
 class WorldModelDiagnostics(L.Callback):

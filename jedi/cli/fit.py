@@ -13,16 +13,18 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI, SaveConfigCallback
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 
-from jedi.agent import Agent
-from jedi.callbacks import EnvCollector, FinalEvaluation, ProgressLine, WorldModelDiagnostics
-from jedi.callbacks.checkpoint import EpochCheckpoint
-from jedi.checkpoint_io import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
+from jedi.agent.agent import Agent
+from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.replay import ReplayError
-from jedi.envs.games import num_actions
-from jedi.run_lock import RunLockedError, lock_run
-from jedi.scoring.games import UnknownGameError
-from jedi.trainer import JediTrainer
+from jedi.games import UnknownGameError, num_actions
+from jedi.run.checkpoints import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
+from jedi.run.lock import RunLockedError, lock_run
+from jedi.training.checkpoint import EpochCheckpoint
+from jedi.training.collector import EnvCollector
+from jedi.training.diagnostics import WorldModelDiagnostics
+from jedi.training.evaluation import FinalEvaluation
+from jedi.training.progress import ProgressLine
 
 CONFIG_FILE = "config.yaml"
 

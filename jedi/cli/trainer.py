@@ -7,11 +7,11 @@ from typing import Any
 
 import lightning as L
 
-from jedi.callbacks.collector import find_collector
-from jedi.callbacks.evaluation import run_evaluation
-from jedi.checkpoint_io import CheckpointError, load_checkpoint_file
 from jedi.models.diamond_state import agent_state_dict, is_diamond_agent
 from jedi.models.dynamics import PixelDiffusion
+from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
+from jedi.training.collector import find_collector
+from jedi.training.evaluation import run_evaluation
 
 
 def resolve_checkpoint(ckpt_path: str, run_dir: Path) -> Path:

@@ -4,8 +4,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from jedi.callbacks.progress import ProgressLine, format_duration, projected_epoch_s
 from jedi.datamodules.online import Phase
+from jedi.training.progress import ProgressLine, format_duration, projected_epoch_s
 
 
 @pytest.mark.parametrize(("seconds", "text"), [(0.4, "0s"), (59.6, "1m00s"), (61, "1m01s"), (3599, "59m59s"),

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from jedi.checkpoint_io import load_checkpoint_file
 from jedi.datamodules.replay import EpisodeReplay
+from jedi.run.checkpoints import load_checkpoint_file
 
 from .collect_run import BUDGET, build
 

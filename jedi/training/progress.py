@@ -9,7 +9,7 @@ from typing import Any
 
 import lightning as L
 
-from jedi.callbacks.collector import find_collector
+from jedi.training.collector import find_collector
 
 LOSSES = (("D", "world_model/loss"), ("R", "reward_end/loss"), ("AC", "actor_critic/loss"))
 

@@ -12,10 +12,10 @@ import lightning as L
 import torch
 from torch import nn
 
-from jedi.actor_critic import ActorCritic, ActorCriticConfig
-from jedi.agent_policy import AgentPolicy
+from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent.policy import AgentPolicy
+from jedi.agent.world_model import RewardEndConfig, WorldModel, WorldModelOptim
 from jedi.models.dynamics import Dynamics, LatentDiffusion
-from jedi.world_model import RewardEndConfig, WorldModel, WorldModelOptim
 
 PHASES = ("world_model", "reward_end", "actor_critic")
 # `plain()` below stores the dynamics plugin as its class path, so Lightning's advice to ignore it does not apply.

@@ -11,8 +11,8 @@ import numpy as np
 import torch
 
 from jedi.envs import make_env
+from jedi.envs.policy import Policy, RandomPolicy
 from jedi.envs.snapshot import env_state, restore_env_state
-from jedi.policy import Policy, RandomPolicy
 
 
 class EnvCollector(L.Callback):

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import torch
 
+from jedi.agent.open_loop import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
 from jedi.datamodules.replay import EpisodeReplay
-from jedi.diagnostics import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
 from tests.test_fit_command import jedi
 
 TINY_CATCH = Path(__file__).with_name("tiny_catch.yaml")

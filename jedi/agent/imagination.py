@@ -17,8 +17,8 @@ from typing import Any
 import torch
 from torch.distributions import Categorical
 
-from jedi.models.actor_critic import ActorCriticNet, CellState
-from jedi.world_model import WorldModel
+from jedi.agent.world_model import WorldModel
+from jedi.models.actor_critic_net import ActorCriticNet, CellState
 
 Starts = Callable[[int], dict[str, Any]]  # n -> n real segments: obs (n, L, 3, H, W) uint8, action (n, L), mask_obs (n, L)
 

@@ -1,4 +1,4 @@
-"""Batched evaluation: exactly N complete test episodes, run in parallel, one batched policy call per step."""
+"""Batched test episodes: exactly N complete episodes, run in parallel, one batched policy call per step."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
 
 from jedi.envs.factory import make_env
-from jedi.policy import Policy
+from jedi.envs.policy import Policy
 
 Vectorization = Literal["sync", "async"]
 

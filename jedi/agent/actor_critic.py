@@ -9,13 +9,13 @@ import lightning as L
 import torch
 from torch import nn
 
-from jedi.imagination import ImaginationStream, Starts
-from jedi.models.actor_critic import ActorCriticNet
+from jedi.agent.imagination import ImaginationStream, Starts
+from jedi.agent.optim import Optim, OptimConfig, component_optimizer
+from jedi.agent.world_model import WorldModel
 from jedi.models.actor_critic_loss import actor_critic_loss
+from jedi.models.actor_critic_net import ActorCriticNet
 from jedi.models.encoder import Encoder
 from jedi.models.returns import lambda_returns
-from jedi.optim import Optim, OptimConfig, component_optimizer
-from jedi.world_model import WorldModel
 
 
 def actor_critic_optim_default() -> OptimConfig:
@@ -53,7 +53,7 @@ def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tu
 
 class ActorCritic(L.LightningModule):
     """pi and V on the world model's states; `loss(world_model, starts, batch_size)` continues the imagination
-    stream (`jedi.imagination.ImaginationStream`) for one update and returns (loss, logs)."""
+    stream (`jedi.agent.imagination.ImaginationStream`) for one update and returns (loss, logs)."""
 
     def __init__(self, num_actions: int, state_shape: tuple[int, ...], config: ActorCriticConfig | None = None) -> None:
         super().__init__()

@@ -8,9 +8,9 @@ from typing import Any
 import lightning as L
 import torch
 
+from jedi.agent.optim import Optim, OptimConfig, component_optimizer
 from jedi.models.dynamics import Dynamics
 from jedi.models.reward_end import RewardEndModel, reward_end_loss
-from jedi.optim import Optim, OptimConfig, component_optimizer
 
 
 @dataclass

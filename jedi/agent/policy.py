@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from jedi.models.actor_critic import ActorCriticNet, CellState
-from jedi.world_model import WorldModel
+from jedi.agent.world_model import WorldModel
+from jedi.models.actor_critic_net import ActorCriticNet, CellState
 
 
 class AgentPolicy:

@@ -3,7 +3,7 @@
 From each real segment of `num_conditioning + steps` frames, the dynamics model is conditioned on the first
 `num_conditioning` encoded frames and the real actions and imagines the remaining `steps` states open loop (each
 from its own earlier predictions). R then reads the real and the imagined state sequences. Used every epoch by
-`jedi.callbacks.WorldModelDiagnostics` and by `tools/open_loop.py` on a finished run.
+`jedi.training.diagnostics.WorldModelDiagnostics` and by `tools/open_loop.py` on a finished run.
 """
 
 from __future__ import annotations

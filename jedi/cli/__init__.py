@@ -1,0 +1,1 @@
+"""The `jedi` command: the dispatcher, `jedi fit` / `jedi evaluate` and their Trainer."""

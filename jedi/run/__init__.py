@@ -1,0 +1,1 @@
+"""The run directory's files: its lock, its checkpoints and its scores.json."""
