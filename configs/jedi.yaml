@@ -15,7 +15,7 @@ data:
   env: {}                         # make_env options, e.g. {frame_skip: [2, 6]} for the stochastic variant
   recency: [0.1, 0.1, 0.1, 0.7]   # DIAMOND's episode weights over four chronological quarters
   phases:
-    world_model: {batch_size: 32, segment_length: 6, steps_per_epoch: 400, first_epoch_steps: 10000}
+    dynamics: {batch_size: 32, segment_length: 6, steps_per_epoch: 400, first_epoch_steps: 10000}
     reward_end: {batch_size: 32, segment_length: 19, steps_per_epoch: 400, first_epoch_steps: 10000, beyond_end: true}
     actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 400, first_epoch_steps: 5000}
 model:

@@ -46,9 +46,9 @@ def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
     assert any((run / "tensorboard").glob("events.out.tfevents.*"))
     with (run / "csv" / "metrics.csv").open() as f:
         columns = set(next(csv.reader(f)))
-    for column in ("world_model/loss", "reward_end/loss", "actor_critic/loss", "actor_critic/entropy",
+    for column in ("dynamics/loss", "reward_end/loss", "actor_critic/loss", "actor_critic/entropy",
                    "actor_critic/imagined_reward", "env/return", "env/steps", "env/collect_s", "time/epoch_s",
-                   "lr/world_model", "lr/reward_end", "lr/actor_critic", "eval/mean_return"):
+                   "lr/dynamics", "lr/reward_end", "lr/actor_critic", "eval/mean_return"):
         assert column in columns, column
     scores = json.loads((run / "scores.json").read_text())
     assert scores["method"] == "JEDI" and scores["game"] == "Breakout" and len(scores["episode_returns"]) == 2
@@ -104,6 +104,7 @@ def test_evaluate_writes_scores_and_gifs_from_the_runs_config(debug_run, tmp_pat
 
 @pytest.mark.parametrize(("args", "message"), [
     (("--data.game", "Breakot"), "did you mean 'Breakout'"),
+    (("--data.phases", '{"dynamics": {}, "reward_end": {}, "actor_critc": {}}'), "did you mean 'actor_critic'"),
     (("--model.no_such_key", "1"), "no_such_key"),
     (("--ckpt_path", "{corrupt}"), "not a readable checkpoint"),
     (("--ckpt_path", "{missing}"), "no such checkpoint file"),

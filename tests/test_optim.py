@@ -23,7 +23,7 @@ def test_the_encoder_learns_at_0_3x_the_rate_of_d_and_of_r():
     wm = world_model()
     optims = wm.make_optimizers()
     encoder = list(wm.dynamics.encoder.parameters())
-    for phase, component in (("world_model", wm.dynamics.denoiser), ("reward_end", wm.reward_end)):
+    for phase, component in (("dynamics", wm.dynamics.denoiser), ("reward_end", wm.reward_end)):
         optimizer, _ = optims[phase]
         assert groups_of(optimizer, component.parameters()) == {1e-4}
         assert [round(lr / 1e-4, 12) for lr in groups_of(optimizer, encoder)] == [0.3]
@@ -56,7 +56,7 @@ def test_no_weight_decay_on_biases_norms_and_embeddings():
     assert id(named["dynamics.denoiser.conv_in.weight"]) not in skip
     assert id(named["reward_end.lstm.bias_ih_l0"]) in skip and id(named["reward_end.lstm.bias_hh_l0"]) in skip  # "bias" in name
     assert id(named["reward_end.lstm.weight_hh_l0"]) not in skip
-    optimizer, _ = wm.make_optimizers()["world_model"]
+    optimizer, _ = wm.make_optimizers()["dynamics"]
     decay = {g["weight_decay"] for g in optimizer.param_groups if any(id(p) == id(named["dynamics.denoiser.conv_in.weight"])
                                                                        for p in g["params"])}
     assert decay == {0.01}

@@ -200,7 +200,7 @@ def make_steps(agent: Any, optims: dict[str, Any], batches: dict[str, dict[str, 
         with torch.no_grad():
             stream.rollout(wm, ac.net, starts, 15)
 
-    return {"wm_update_s": update("world_model", lambda: wm.dynamics_loss(batches["world_model"])),
+    return {"wm_update_s": update("dynamics", lambda: wm.dynamics_loss(batches["dynamics"])),
             "reward_update_s": update("reward_end", lambda: wm.reward_end_loss(batches["reward_end"])),
             "imagine_s": rollout,
             "actor_critic_update_s": update("actor_critic", lambda: ac.loss(wm, starts, BATCH))}

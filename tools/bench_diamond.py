@@ -46,7 +46,7 @@ def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -
                          ac_cfg.ActorCriticLossConfig(backup_every=15, gamma=0.985, lambda_=0.95, weight_value_loss=1.0,
                                                       weight_entropy_loss=0.001), env)
     optims = {}
-    components = (("world_model", agent.denoiser, 1e-2, 1.0), ("reward_end", agent.rew_end_model, 1e-2, 100.0),
+    components = (("dynamics", agent.denoiser, 1e-2, 1.0), ("reward_end", agent.rew_end_model, 1e-2, 100.0),
                   ("actor_critic", agent.actor_critic, 0.0, 100.0))
     for phase, model, decay, clip in components:
         optimizer = d.configure_opt(model, 1e-4, decay, 1e-8)
@@ -69,7 +69,7 @@ def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -
         with torch.no_grad():
             agent.actor_critic.env_loop.send(15)
 
-    steps = {"wm_update_s": update("world_model", pixels["world_model"]),
+    steps = {"wm_update_s": update("dynamics", pixels["dynamics"]),
              "reward_update_s": update("reward_end", pixels["reward_end"]),
              "imagine_s": rollout,
              "actor_critic_update_s": update("actor_critic", None)}

@@ -64,9 +64,9 @@ def total_variation(p: dict[str, float], q: dict[str, float]) -> float:
 # (our config key, DIAMOND's config file and key, whether the paper changes it for JEDI)
 CONFIG_PAIRS = [
     ("data.recency", "trainer", "denoiser.training.sample_weights", False),
-    ("data.phases.world_model.batch_size", "trainer", "denoiser.training.batch_size", False),
-    ("data.phases.world_model.steps_per_epoch", "trainer", "denoiser.training.steps_per_epoch", False),
-    ("data.phases.world_model.first_epoch_steps", "trainer", "denoiser.training.steps_first_epoch", False),
+    ("data.phases.dynamics.batch_size", "trainer", "denoiser.training.batch_size", False),
+    ("data.phases.dynamics.steps_per_epoch", "trainer", "denoiser.training.steps_per_epoch", False),
+    ("data.phases.dynamics.first_epoch_steps", "trainer", "denoiser.training.steps_first_epoch", False),
     ("model.world_model_optim.dynamics.warmup_steps", "trainer", "denoiser.training.lr_warmup_steps", True),
     ("model.world_model_optim.dynamics.max_grad_norm", "trainer", "denoiser.training.max_grad_norm", False),
     ("model.world_model_optim.dynamics.lr", "trainer", "denoiser.optimizer.lr", False),

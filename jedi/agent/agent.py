@@ -1,4 +1,7 @@
-"""The `Agent` LightningModule the Trainer fits: each epoch, D(+E) updates, then R(+E), then the actor-critic."""
+"""The `Agent` LightningModule the Trainer fits: each epoch, D(+E) updates, then R(+E), then the actor-critic.
+
+The epoch's order and its phases are described in `jedi.datamodules.phases`.
+"""
 
 from __future__ import annotations
 
@@ -15,9 +18,9 @@ from torch import nn
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
 from jedi.agent.policy import AgentPolicy
 from jedi.agent.world_model import RewardEndConfig, WorldModel, WorldModelOptim
+from jedi.datamodules.phases import PHASES
 from jedi.models.dynamics import Dynamics, LatentDiffusion
 
-PHASES = ("world_model", "reward_end", "actor_critic")
 # `plain()` below stores the dynamics plugin as its class path, so Lightning's advice to ignore it does not apply.
 warnings.filterwarnings("ignore", message="Attribute 'dynamics' is an instance of `nn.Module`")
 
@@ -61,7 +64,7 @@ class Agent(L.LightningModule):
         self.actor_critic = ActorCritic(num_actions, dynamics.state_shape, actor_critic)
         self.num_actions = num_actions
         self.method = method or dynamics.method
-        self.max_grad_norm = {"world_model": self.world_model.optim.dynamics.max_grad_norm,
+        self.max_grad_norm = {"dynamics": self.world_model.optim.dynamics.max_grad_norm,
                               "reward_end": self.world_model.optim.reward_end.max_grad_norm,
                               "actor_critic": self.actor_critic.config.optim.max_grad_norm}
         self._logs: dict[str, list[float]] = defaultdict(list)
@@ -76,7 +79,7 @@ class Agent(L.LightningModule):
     def phase_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """(loss, logs) of the batch's phase."""
         phase = batch["phase"]
-        if phase == "world_model":
+        if phase == "dynamics":
             return self.world_model.dynamics_loss(batch)
         if phase == "reward_end":
             return self.world_model.reward_end_loss(batch)

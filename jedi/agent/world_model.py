@@ -75,9 +75,9 @@ class WorldModel(L.LightningModule):
         return reward_end_loss(rew, end, batch["reward"], batch["terminated"], mask)
 
     def make_optimizers(self) -> dict[str, Optim]:
-        """{"world_model": D(+E), "reward_end": R(+E)}; E sits in both at the dynamics' encoder lr scale."""
+        """{"dynamics": D(+E), "reward_end": R(+E)}; E sits in both at the dynamics' encoder lr scale."""
         encoder, scale = self.dynamics.encoder_parameters(), self.dynamics.encoder_lr_scale
         return {
-            "world_model": component_optimizer(self, self.dynamics.model_parameters(), self.optim.dynamics, encoder, scale),
+            "dynamics": component_optimizer(self, self.dynamics.model_parameters(), self.optim.dynamics, encoder, scale),
             "reward_end": component_optimizer(self, self.reward_end.parameters(), self.optim.reward_end, encoder, scale),
         }

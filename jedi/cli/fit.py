@@ -16,6 +16,7 @@ from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 from jedi.agent.agent import Agent
 from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
+from jedi.datamodules.phases import PhaseError
 from jedi.datamodules.replay import ReplayError
 from jedi.games import UnknownGameError, num_actions
 from jedi.run.checkpoints import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
@@ -130,11 +131,11 @@ def make_cli(argv: list[str], run: bool = True) -> JediCLI:
 
 
 def main(argv: list[str]) -> int:
-    """Run `jedi fit|evaluate ARGS`; bad checkpoints, games, replays and a locked run end with a one-line error, status 2."""
+    """Run `jedi fit|evaluate ARGS`; bad checkpoints, games, phases, replays and a locked run: a one-line error, status 2."""
     set_cpu_threads()
     try:
         make_cli(argv)
-    except (CheckpointError, ReplayError, RunLockedError, UnknownGameError) as e:
+    except (CheckpointError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
         print(f"jedi: error: {e}", file=sys.stderr)
         return 2
     return 0

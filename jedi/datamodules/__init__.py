@@ -12,8 +12,9 @@ _EXPORTS = {
     "Segments": "jedi.datamodules.sampling",
     "sample_segments": "jedi.datamodules.sampling",
     "OnlineReplayDataModule": "jedi.datamodules.online",
-    "Phase": "jedi.datamodules.online",
-    "diamond_phases": "jedi.datamodules.online",
+    "Phase": "jedi.datamodules.phases",
+    "diamond_phases": "jedi.datamodules.phases",
+    "PHASES": "jedi.datamodules.phases",
 }
 __all__ = list(_EXPORTS)
 

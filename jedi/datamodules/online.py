@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -13,35 +12,13 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, IterableDataset
 
+from jedi.datamodules.phases import IMAGINATION, Phase, check_phases, diamond_phases
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
 from jedi.games import resolve_game
 
 # PhaseBatches defines __len__ so progress bars know the epoch's length; it is exact here (num_workers=0).
 warnings.filterwarnings("ignore", message="Your `IterableDataset` has `__len__` defined")
-
-
-@dataclass
-class Phase:
-    """How one training phase samples: batch shape, updates per epoch (the first epoch has its own count)."""
-
-    batch_size: int = 32
-    segment_length: int = 6
-    steps_per_epoch: int = 400
-    first_epoch_steps: int = 10_000
-    beyond_end: bool = False
-
-
-IMAGINATION = "actor_critic"  # its loss draws the segments imagined episodes start from itself, n at a time
-
-
-def diamond_phases() -> dict[str, Phase]:
-    """DIAMOND's three phases: D on 4+1+1 frames, R on burn-in 4 + horizon 15, imagination starting from 4 frames."""
-    return {
-        "world_model": Phase(segment_length=6, first_epoch_steps=10_000, beyond_end=False),
-        "reward_end": Phase(segment_length=19, first_epoch_steps=10_000, beyond_end=True),
-        "actor_critic": Phase(segment_length=4, first_epoch_steps=5_000, beyond_end=False),
-    }
 
 
 def segments_to_batch(phase: str, segments: Segments) -> dict[str, Any]:
@@ -98,7 +75,7 @@ class OnlineReplayDataModule(L.LightningDataModule):
         self.seed = seed
         self.replay_dir = replay_dir
         self.frame_shape = tuple(frame_shape)
-        self.phases = diamond_phases() if phases is None else phases
+        self.phases = check_phases(diamond_phases() if phases is None else phases)
         self.recency = recency
         self.rng = np.random.default_rng(seed)
         self.replay: EpisodeReplay | None = None

@@ -11,7 +11,7 @@ import lightning as L
 
 from jedi.training.collector import find_collector
 
-LOSSES = (("D", "world_model/loss"), ("R", "reward_end/loss"), ("AC", "actor_critic/loss"))
+LOSSES = (("D", "dynamics/loss"), ("R", "reward_end/loss"), ("AC", "actor_critic/loss"))
 
 
 def format_duration(seconds: float) -> str:

@@ -29,7 +29,7 @@ def build(cls: type, seed: int = 0, **kwargs) -> LatentDiffusion:
 
 
 def test_without_the_dynamics_gradient_the_encoders_gradient_from_the_dynamics_loss_is_exactly_zero():
-    batch = random_batch("world_model", 4, 6)
+    batch = random_batch("dynamics", 4, 6)
     assert encoder_grad(build(LatentDiffusion), batch).abs().sum() > 0
     no_grad = build(LatentDiffusion, dynamics_grad=False)
     assert torch.count_nonzero(encoder_grad(no_grad, batch)) == 0
@@ -37,7 +37,7 @@ def test_without_the_dynamics_gradient_the_encoders_gradient_from_the_dynamics_l
 
 
 def test_the_decoders_reconstruction_gradient_reaches_the_encoder_in_proportion_to_its_weight():
-    batch = random_batch("world_model", 4, 6)
+    batch = random_batch("dynamics", 4, 6)
     g0 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=0.0), batch)
     g1 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=1.0), batch)
     g2 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=2.0), batch)
@@ -115,7 +115,7 @@ def test_pixel_diffusion_always_conditions_its_second_term_on_its_detached_first
     torch.manual_seed(0)
     d = PixelDiffusion(3, **PIXEL_TINY)
     randomize_output_layer(d, scale=1.0)
-    batch = random_batch("world_model", 4, 6)
+    batch = random_batch("dynamics", 4, 6)
     seen, logs = conditioning_of_each_term(d, batch)
     assert logs["switched"] == 1.0
     newest = seen[1][:, -1]  # the second term's newest conditioning frame
@@ -129,7 +129,7 @@ def test_every_plugin_trains_and_imagines_through_the_same_interface(cls):
     kwargs = PIXEL_TINY if cls is PixelDiffusion else TINY
     torch.manual_seed(0)
     d = cls(3, **kwargs)
-    batch = random_batch("world_model", 2, 6)
+    batch = random_batch("dynamics", 2, 6)
     loss, logs = d.loss(batch)
     assert loss.dim() == 0 and torch.isfinite(loss) and logs["loss"] == pytest.approx(loss.item())
     states = d.encode(batch["obs"])

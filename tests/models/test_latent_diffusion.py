@@ -24,7 +24,7 @@ def test_the_encoder_learns_from_the_loss_only_through_the_conditioning_frames()
     torch.manual_seed(0)
     d = tiny_dynamics(random_switch=0.0)
     randomize_output_layer(d)
-    batch = random_batch("world_model", 4, 5)  # 4 conditioning frames + 1 target: one loss term
+    batch = random_batch("dynamics", 4, 5)  # 4 conditioning frames + 1 target: one loss term
     pixels = []
     original = d.encoder.forward
 
@@ -59,7 +59,7 @@ def test_random_switching_happens_with_its_probability(p, n):
     torch.manual_seed(0)
     random.seed(0)
     d = tiny_dynamics(random_switch=p)
-    batch = random_batch("world_model", 1, 6)
+    batch = random_batch("dynamics", 1, 6)
     switched = sum(d.loss(batch)[1]["switched"] for _ in range(n))
     expected, sd = n * p, (n * p * (1 - p)) ** 0.5
     assert abs(switched - expected) <= 4 * sd + 1e-9
@@ -68,7 +68,7 @@ def test_random_switching_happens_with_its_probability(p, n):
 def test_a_switched_second_term_is_conditioned_on_ds_prediction():
     d = tiny_dynamics()
     randomize_output_layer(d, scale=1.0)
-    batch = random_batch("world_model", 4, 6)
+    batch = random_batch("dynamics", 4, 6)
     logs = {}
     for p in (0.0, 1.0):
         d.random_switch = p
@@ -85,7 +85,7 @@ def test_a_switched_term_conditions_on_the_prediction_without_gradient():
     # the prediction fed back into it has
     d = tiny_dynamics(random_switch=1.0, dynamics_grad=False)
     randomize_output_layer(d, scale=1.0)
-    seen, logs = conditioning_of_each_term(d, random_batch("world_model", 4, 6))
+    seen, logs = conditioning_of_each_term(d, random_batch("dynamics", 4, 6))
     assert logs["switched"] == 1.0 and not seen[1].requires_grad
 
 
@@ -93,7 +93,7 @@ def test_masked_targets_do_not_count():
     torch.manual_seed(0)
     d = tiny_dynamics(random_switch=0.0)
     randomize_output_layer(d)
-    batch = random_batch("world_model", 4, 5)
+    batch = random_batch("dynamics", 4, 5)
     batch["mask_obs"][:2, 4] = False  # the targets of the first two segments are padding
     torch.manual_seed(3)
     masked, _ = d.loss(batch)
@@ -110,7 +110,7 @@ def test_latents_and_imagined_latents_stay_inside_the_clamp():
         for p in d.parameters():
             p.mul_(50)
     randomize_output_layer(d, scale=50.0)
-    z = d.encode(random_batch("world_model", 8, 4)["obs"])  # (8, 4, 4, 8, 8)
+    z = d.encode(random_batch("dynamics", 8, 4)["obs"])  # (8, 4, 4, 8, 8)
     assert z.shape == (8, 4, *d.state_shape) and z.abs().max() <= 3.0
     assert z.abs().max() > 2.0  # the clamp was exercised, not just a small output
     z_next = d.imagine_step(z, torch.zeros(8, 4, dtype=torch.long))

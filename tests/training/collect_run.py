@@ -78,7 +78,7 @@ class KillAt(L.Callback):
 def build(root: str, max_epochs: int, kill_at: int | None = None,
           stateful_policy: bool = False) -> tuple[L.Trainer, Probe, OnlineReplayDataModule]:
     """Trainer, module and datamodule of the probe run in `root`."""
-    phases = {"world_model": Phase(batch_size=4, segment_length=6, steps_per_epoch=2, first_epoch_steps=3),
+    phases = {"dynamics": Phase(batch_size=4, segment_length=6, steps_per_epoch=2, first_epoch_steps=3),
               "reward_end": Phase(batch_size=4, segment_length=19, steps_per_epoch=2, first_epoch_steps=3, beyond_end=True)}
     collector = EnvCollector("Catch", budget=BUDGET, steps_per_epoch=20, first_epoch_min_steps=50,
                              first_epoch_max_steps=80, first_epoch_min_rewards=10, seed=3)

@@ -35,7 +35,7 @@ def test_first_epoch_rule_then_fixed_steps_until_the_exact_budget(tmp_path):
     # every step's data is real Catch data: an episode is 9 steps, rewards only at its end
     ep = dm.replay.episode(0)
     assert len(ep["action"]) == 9 and ep["terminated"][-1] and np.count_nonzero(ep["reward"]) == 1
-    assert module.seen == {"world_model": 3 + 6 * 2, "reward_end": 3 + 6 * 2}  # first epoch 3, then 2 per epoch
+    assert module.seen == {"dynamics": 3 + 6 * 2, "reward_end": 3 + 6 * 2}  # first epoch 3, then 2 per epoch
 
 
 def test_checkpoints_hold_no_frames_and_load_weights_only(tmp_path):

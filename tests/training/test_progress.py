@@ -17,8 +17,8 @@ def test_durations_read_like_a_clock(seconds, text):
 def test_later_epochs_are_projected_from_the_first_epochs_update_times():
     # 100 D updates took 10 s and 20 actor-critic updates 6 s, 1 s went to collection: with 5 and 2 updates
     # an epoch takes 1 + 5 * 0.1 + 2 * 0.3 s
-    update_s, updates = {"world_model": 10.0, "actor_critic": 6.0}, {"world_model": 100, "actor_critic": 20}
-    later = {"world_model": 5, "actor_critic": 2, "reward_end": 3}
+    update_s, updates = {"dynamics": 10.0, "actor_critic": 6.0}, {"dynamics": 100, "actor_critic": 20}
+    later = {"dynamics": 5, "actor_critic": 2, "reward_end": 3}
     assert projected_epoch_s(update_s, updates, later, other_s=1.0) == pytest.approx(2.1)
 
 
@@ -26,9 +26,9 @@ def test_the_first_progress_line_projects_the_eta_per_phase():
     # a stand-in Trainer: per_epoch_s reads only the current epoch and the datamodule's phases
     progress = ProgressLine()
     progress._durations = [17.0]
-    progress._update_s |= {"world_model": 10.0, "actor_critic": 6.0}
-    progress._updates |= {"world_model": 100, "actor_critic": 20}
-    phases = {"world_model": Phase(steps_per_epoch=5), "actor_critic": Phase(steps_per_epoch=2)}
+    progress._update_s |= {"dynamics": 10.0, "actor_critic": 6.0}
+    progress._updates |= {"dynamics": 100, "actor_critic": 20}
+    phases = {"dynamics": Phase(steps_per_epoch=5), "actor_critic": Phase(steps_per_epoch=2)}
     first = SimpleNamespace(current_epoch=0, datamodule=SimpleNamespace(phases=phases))
     assert progress.per_epoch_s(first, elapsed=17.0) == pytest.approx(2.1)
     resumed = SimpleNamespace(current_epoch=7, datamodule=SimpleNamespace(phases=phases))

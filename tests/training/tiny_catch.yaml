@@ -11,7 +11,7 @@ data:
   env: {size: 32}
   frame_shape: [32, 32, 3]
   phases:
-    world_model: {batch_size: 4, segment_length: 6, steps_per_epoch: 2, first_epoch_steps: 3}
+    dynamics: {batch_size: 4, segment_length: 6, steps_per_epoch: 2, first_epoch_steps: 3}
     reward_end: {batch_size: 4, segment_length: 10, steps_per_epoch: 2, first_epoch_steps: 3, beyond_end: true}
     actor_critic: {batch_size: 4, segment_length: 4, steps_per_epoch: 2, first_epoch_steps: 3}
 model:
