@@ -27,6 +27,7 @@ from jedi.ablate.local import run_local
 from jedi.ablate.ray_launcher import RayOptions, RayStartError, import_ray, run_ray
 from jedi.ablate.table import FAILED, PENDING, SKIPPED, GridDisplay, Status, counts, render
 from jedi.games import UnknownGameError
+from jedi.run.configs import ConfigNotFoundError, resolve_config, resolve_config_dir
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 1, 2, 130
 RAY_FLAGS = ("address", "gpus_per_cell", "cpus_per_cell", "max_retries")
@@ -49,9 +50,11 @@ def build_parser() -> Parser:
     grid.add_argument("--variants", help="comma-separated: jedi (the base config alone) or <variant> of --configs-dir")
     grid.add_argument("--games", help="comma-separated game names (Catch too), or the paper's subsets AO, HO, all")
     grid.add_argument("--seeds", help="1-5, 1,3,7 or 3")
-    grid.add_argument("--base", type=Path, default=Path("configs/jedi.yaml"), help="base config (default: %(default)s)")
+    grid.add_argument("--base", type=Path, default=Path("configs/jedi.yaml"),
+                      help="base config; a shipped config's name where no such file exists (default: %(default)s)")
     grid.add_argument("--configs-dir", type=Path, default=Path("configs/ablations"),
-                      help="the variants' configs, <variant>.yaml (default: %(default)s)")
+                      help="the variants' configs, <variant>.yaml; the shipped ones where no such directory exists "
+                           "(default: %(default)s)")
     grid.add_argument("--out", type=Path, default=Path("runs/ablate"),
                       help="grid directory: <out>/<variant>/<Game>-seed<S>/ (default: %(default)s)")
     run = p.add_argument_group("run")
@@ -76,7 +79,7 @@ def split_extra(argv: list[str]) -> tuple[list[str], list[str]]:
 
 
 def check_args(args: argparse.Namespace, extra: list[str]) -> None:
-    """Refuse options that do not go together, missing grid options, bad numbers and a missing base config."""
+    """Refuse options that do not go together, missing grid options and bad numbers."""
     given = [name for name in GRID_ARGS if getattr(args, name) is not None]
     if args.report and given and len(given) < len(GRID_ARGS):
         raise GridError("--report: give all of --variants, --games, --seeds (that grid's results) or none (all of --out)")
@@ -92,9 +95,21 @@ def check_args(args: argparse.Namespace, extra: list[str]) -> None:
         value = getattr(args, name)
         if value is not None and (value < 0 or (value == 0 and name == "max_parallel")):
             raise GridError(f"--{name.replace('_', '-')} {value}: must be {'>= 1' if name == 'max_parallel' else '>= 0'}")
-    if not args.report and not args.base.is_file():
-        raise GridError(f"--base {args.base}: no such config file")
     check_extra(extra)
+
+
+def resolve_configs(args: argparse.Namespace) -> None:
+    """`--base` and `--configs-dir`: as given where they exist, else the shipped config and directory they name."""
+    try:
+        base = Path(resolve_config(str(args.base))) if not args.report else args.base
+    except ConfigNotFoundError as e:
+        raise GridError(f"--base {e}") from None
+    if not args.report and not base.is_file():
+        raise GridError(f"--base {args.base}: no such config file")
+    try:
+        args.base, args.configs_dir = base, resolve_config_dir(args.configs_dir)
+    except ConfigNotFoundError as e:
+        raise GridError(f"--configs-dir {e}") from None
 
 
 def grid_cells(args: argparse.Namespace) -> list[Cell]:
@@ -165,6 +180,7 @@ def exit_with(status: int) -> int:
 def run(args: argparse.Namespace, extra: list[str]) -> int:
     """Validate everything, then dry-run, report, or run the grid and report over it."""
     check_args(args, extra)
+    resolve_configs(args)
     if args.launcher == "ray":
         import_ray()
     out = args.out.resolve()

@@ -19,6 +19,7 @@ from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.replay import ReplayError
 from jedi.games import UnknownGameError, num_actions
 from jedi.run.checkpoints import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
+from jedi.run.configs import ConfigNotFoundError, resolve_config
 from jedi.run.lock import RunLockedError, lock_run
 from jedi.training.checkpoint import EpochCheckpoint
 from jedi.training.collector import EnvCollector
@@ -27,6 +28,7 @@ from jedi.training.evaluation import FinalEvaluation
 from jedi.training.progress import ProgressLine
 
 CONFIG_FILE = "config.yaml"
+CONFIG_FLAGS = ("--config", "-c")
 
 
 def seed_value(seed: Any) -> int:
@@ -121,19 +123,36 @@ class JediCLI(LightningCLI):
         return super()._instantiate_trainer(config, callbacks)
 
 
+def resolve_config_args(argv: list[str]) -> list[str]:
+    """`argv` with each `--config NAME` (`-c NAME`, `--config=NAME`) that names a shipped config replaced by its path."""
+    resolved = []
+    for i, arg in enumerate(argv):
+        flag, eq, value = arg.partition("=")
+        if i and argv[i - 1] in CONFIG_FLAGS:
+            arg = resolve_config(arg)
+        elif eq and flag in CONFIG_FLAGS:
+            arg = f"{flag}={resolve_config(value)}"
+        resolved.append(arg)
+    return resolved
+
+
 def make_cli(argv: list[str], run: bool = True) -> JediCLI:
     """The CLI over `argv` (`run=False`: no subcommand, only the config parsed and the classes built)."""
     warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")  # `jedi` passes its own argv
     return JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
                    save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
-                   parser_kwargs={"parser_mode": "omegaconf"}, args=argv, auto_configure_optimizers=False, run=run)
+                   parser_kwargs={"parser_mode": "omegaconf"}, args=resolve_config_args(argv),
+                   auto_configure_optimizers=False, run=run)
 
 
 def main(argv: list[str]) -> int:
-    """Run `jedi fit|evaluate ARGS`; bad checkpoints, games, replays and a locked run end with a one-line error, status 2."""
+    """Run `jedi fit|evaluate ARGS`; a bad checkpoint, config, game or replay, or a locked run: one-line error, status 2."""
     set_cpu_threads()
     try:
         make_cli(argv)
+    except ConfigNotFoundError as e:
+        print(f"jedi: error: --config {e}", file=sys.stderr)
+        return 2
     except (CheckpointError, ReplayError, RunLockedError, UnknownGameError) as e:
         print(f"jedi: error: {e}", file=sys.stderr)
         return 2
