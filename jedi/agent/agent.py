@@ -6,14 +6,12 @@ The epoch's order and its phases are described in `jedi.datamodules.phases`.
 from __future__ import annotations
 
 import random
-import warnings
 from collections import defaultdict
 from dataclasses import asdict, is_dataclass
 from typing import Any
 
 import lightning as L
 import torch
-from torch import nn
 
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
 from jedi.agent.policy import AgentPolicy
@@ -21,16 +19,15 @@ from jedi.agent.world_model import RewardEndConfig, WorldModel, WorldModelOptim
 from jedi.datamodules.phases import PHASES
 from jedi.models.dynamics import Dynamics, LatentDiffusion
 
-# `plain()` below stores the dynamics plugin as its class path, so Lightning's advice to ignore it does not apply.
-warnings.filterwarnings("ignore", message="Attribute 'dynamics' is an instance of `nn.Module`")
+INSTANTIATOR = "lightning.pytorch.cli.instantiate_module"  # how load_from_checkpoint rebuilds nested configs
 
 
-def plain(value: Any) -> Any:
-    """A hyperparameter as plain data (dataclasses as dicts, modules as their class path): weights_only-loadable."""
+def config_value(value: Any) -> Any:
+    """A constructor argument as plain data: dataclasses as dicts, a dynamics plugin as its class path and init args."""
+    if isinstance(value, Dynamics):
+        return value.config()
     if is_dataclass(value) and not isinstance(value, type):
         return asdict(value)
-    if isinstance(value, nn.Module):
-        return {"class_path": f"{type(value).__module__}.{type(value).__qualname__}"}
     return value
 
 
@@ -55,11 +52,12 @@ class Agent(L.LightningModule):
         channels_last: bool = False,
     ) -> None:
         super().__init__()
-        self.save_hyperparameters()
-        for key, value in list(self.hparams.items()):
-            self.hparams[key] = plain(value)
-        self.automatic_optimization = False
         dynamics = dynamics if dynamics is not None else LatentDiffusion(num_actions)
+        arguments = {"num_actions": num_actions, "dynamics": dynamics, "reward_end": reward_end,
+                     "world_model_optim": world_model_optim, "actor_critic": actor_critic, "method": method,
+                     "channels_last": channels_last}
+        self.save_hyperparameters({key: config_value(v) for key, v in arguments.items()} | {"_instantiator": INSTANTIATOR})
+        self.automatic_optimization = False
         self.world_model = WorldModel(dynamics, num_actions, reward_end, world_model_optim)
         self.actor_critic = ActorCritic(num_actions, dynamics.state_shape, actor_critic)
         self.num_actions = num_actions

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
+from dataclasses import asdict, is_dataclass
 from typing import Any
 
 import torch
@@ -14,12 +16,28 @@ class Dynamics(nn.Module, ABC):
 
     States are what the reward/end model and the actor-critic read: `encode` maps frames to states (with
     gradient where the encoder learns from the other losses), `loss` trains the model on a world-model batch,
-    `imagine_step` samples the next state from the last `num_conditioning` states and actions.
+    `imagine_step` samples the next state from the last `num_conditioning` states and actions. A plugin records
+    the arguments it was made with (`config`), so a checkpoint of an agent rebuilds it however it was built.
     """
 
     method: str = "model"  # name written to scores.json
     num_conditioning: int = 4
     state_shape: tuple[int, ...]  # (C, H, W) of one state
+
+    def __new__(cls, *args: Any, **kwargs: Any) -> Dynamics:
+        """A new plugin that remembers its constructor's arguments, by name, defaults included."""
+        self = super().__new__(cls)
+        try:
+            arguments = named_arguments(cls, args, kwargs)
+        except TypeError:  # copy and pickle call __new__ without the arguments, then restore __dict__ themselves
+            arguments = {}
+        object.__setattr__(self, "_init_arguments", arguments)
+        return self
+
+    def config(self) -> dict[str, Any]:
+        """This plugin as a config names it: `{"class_path": ..., "init_args": {...}}` (plain data)."""
+        init_args = {name: asdict(v) if is_dataclass(v) else v for name, v in self._init_arguments.items()}
+        return {"class_path": f"{type(self).__module__}.{type(self).__qualname__}", "init_args": init_args}
 
     @abstractmethod
     def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
@@ -46,3 +64,23 @@ class Dynamics(nn.Module, ABC):
     def encoder_lr_scale(self) -> float:
         """Learning-rate factor of the encoder relative to the optimizer it is part of."""
         return 1.0
+
+
+def named_arguments(cls: type, args: tuple, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """`cls(*args, **kwargs)`'s arguments by name with the defaults, through `*args, **kwargs` passed to the parent."""
+    signature = inspect.signature(cls.__init__)
+    bound = signature.bind(None, *args, **kwargs)
+    bound.apply_defaults()
+    named, rest_args, rest_kwargs, passes_on = {}, (), {}, False
+    for name, value in list(bound.arguments.items())[1:]:
+        kind = signature.parameters[name].kind
+        if kind is inspect.Parameter.VAR_POSITIONAL:
+            rest_args, passes_on = value, True
+        elif kind is inspect.Parameter.VAR_KEYWORD:
+            rest_kwargs, passes_on = value, True
+        else:
+            named[name] = value
+    if not passes_on:
+        return named
+    parent = next(klass for klass in cls.__mro__[1:] if "__init__" in vars(klass))
+    return named_arguments(parent, rest_args, rest_kwargs) | named
