@@ -18,8 +18,6 @@ from jedi.agent.world_model import RewardEndConfig, WorldModel, WorldModelOptim
 from jedi.models.dynamics import Dynamics, LatentDiffusion
 
 PHASES = ("world_model", "reward_end", "actor_critic")
-# `plain()` below stores the dynamics plugin as its class path, so Lightning's advice to ignore it does not apply.
-warnings.filterwarnings("ignore", message="Attribute 'dynamics' is an instance of `nn.Module`")
 
 
 def plain(value: Any) -> Any:
@@ -39,6 +37,17 @@ class Agent(L.LightningModule):
     2-core CPU (oneDNN, docs/benchmarks.md); off by default, the NCHW layout of DIAMOND's code.
     Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
     warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
+
+    Args:
+        num_actions: size of the game's action set (`jedi fit` sets it from `data.game`).
+        dynamics: the dynamics plugin, e.g. `class_path: jedi.models.dynamics.LatentDiffusion` (JEDI, the default)
+            or `jedi.models.dynamics.PixelDiffusion` (DIAMOND), and its `init_args`.
+        reward_end: R's architecture (res-block channels and depths, conditioning and LSTM sizes, input pair,
+            downsampling, attention).
+        world_model_optim: the optimizers of D(+E) and of R(+E): learning rate, warm-up steps, grad-norm clip.
+        actor_critic: the actor-critic's size, imagination horizon, λ-return and loss weights, and optimizer.
+        method: the name of the run in scores.json (default: the dynamics plugin's, e.g. "JEDI").
+        channels_last: store conv weights and activations as NHWC (faster on CPU with oneDNN); false: NCHW.
     """
 
     def __init__(
@@ -52,7 +61,9 @@ class Agent(L.LightningModule):
         channels_last: bool = False,
     ) -> None:
         super().__init__()
-        self.save_hyperparameters()
+        with warnings.catch_warnings():  # `plain()` stores the plugin as its class path: Lightning's advice does not apply
+            warnings.filterwarnings("ignore", message="Attribute 'dynamics' is an instance of `nn.Module`")
+            self.save_hyperparameters()
         for key, value in list(self.hparams.items()):
             self.hparams[key] = plain(value)
         self.automatic_optimization = False

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,13 +16,18 @@ from jedi.datamodules.replay import EpisodeReplay
 from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
 from jedi.games import resolve_game
 
-# PhaseBatches defines __len__ so progress bars know the epoch's length; it is exact here (num_workers=0).
-warnings.filterwarnings("ignore", message="Your `IterableDataset` has `__len__` defined")
-
 
 @dataclass
 class Phase:
-    """How one training phase samples: batch shape, updates per epoch (the first epoch has its own count)."""
+    """How one training phase samples: batch shape, updates per epoch (the first epoch has its own count).
+
+    Args:
+        batch_size: segments per batch.
+        segment_length: steps per segment.
+        steps_per_epoch: updates of the phase in every epoch after the first.
+        first_epoch_steps: updates of the phase in the first epoch (DIAMOND's longer count).
+        beyond_end: a segment may run past its episode's last step (padded and masked): R's, as in DIAMOND.
+    """
 
     batch_size: int = 32
     segment_length: int = 6
@@ -64,6 +68,7 @@ class PhaseBatches(IterableDataset):
         self.datamodule = datamodule
 
     def __len__(self) -> int:
+        """Batches in the epoch, exact (num_workers=0), so that Lightning knows the epoch's length."""
         return sum(self.datamodule.schedule().values())
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
@@ -80,6 +85,17 @@ class OnlineReplayDataModule(L.LightningDataModule):
     never inside them: `state_dict()` holds only lengths, a fingerprint and the sampler's RNG state.
     `game` and `env` (keyword arguments of `jedi.envs.make_env`) name the environment the run collects from
     and is evaluated on; `jedi fit` passes them to the collector.
+
+    Args:
+        game: any of the 26 Atari100k games (case-insensitive), or Catch.
+        env: keyword arguments of `jedi.envs.make_env`, e.g. `{frame_skip: [2, 6]}` (the stochastic variant).
+        replay_dir: where the replay's files live (default `<trainer.default_root_dir>/replay`).
+        frame_shape: (height, width, channels) of a stored frame.
+        phases: per training phase (`world_model`, `reward_end`, `actor_critic`): batch size, segment length,
+            updates per epoch and in the first epoch (default: DIAMOND's).
+        recency: sampling weights of the episodes split into this many chronological groups, oldest first
+            (DIAMOND's: 0.1, 0.1, 0.1, 0.7); null: every step equally likely.
+        seed: seed of the segment sampler (`jedi fit` sets it from `seed_everything`).
     """
 
     def __init__(

@@ -24,6 +24,18 @@ class EnvCollector(L.Callback):
     epsilon-random actions. Never beyond `budget` env steps in total, resumed runs included. A module policy with
     `state_dict()` (the agent's: its LSTM state and sampler) is checkpointed with the collector, so a resumed run
     acts as the uninterrupted one would.
+
+    Args:
+        game: the game collected from (`jedi fit` sets it from `data.game`).
+        env_kwargs: keyword arguments of `jedi.envs.make_env` (`jedi fit` sets them from `data.env`).
+        budget: env steps collected in the whole run, exactly (the Atari100k budget: 100,000).
+        steps_per_epoch: env steps collected with the policy at the start of every epoch after the first.
+        first_epoch_min_steps: random-action env steps collected at least in the first epoch.
+        first_epoch_max_steps: random-action env steps collected at most in the first epoch.
+        first_epoch_min_rewards: the first epoch goes on past its minimum until this many non-zero rewards were seen.
+        epsilon: probability of a uniformly random action instead of the policy's at each collection step.
+        seed: seed of the training env, the random and epsilon actions and the policy's sampling (`jedi fit` sets it
+            from `seed_everything`).
     """
 
     def __init__(

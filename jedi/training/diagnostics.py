@@ -21,6 +21,12 @@ class WorldModelDiagnostics(L.Callback):
     `true_return`, and the callback's own cost as `time/diagnostics_s`. It draws from its own generators, seeded
     by `seed` and the epoch, and changes nothing that is trained: a run with it learns exactly what the run
     without it learns. `every_n_epochs: 0` turns it off.
+
+    Args:
+        every_n_epochs: measure at the end of every this-many epochs (0: never).
+        segments: real replay segments imagined open loop per measurement.
+        steps: imagined steps per segment.
+        seed: seed of the segment choice and of the imagination's noise (`jedi fit` sets it from `seed_everything`).
     """
 
     def __init__(self, every_n_epochs: int = 1, segments: int = 32, steps: int = 6, seed: int = 0) -> None:

@@ -16,7 +16,14 @@ from jedi.training.collector import find_collector
 
 
 class FinalEvaluation(L.Callback):
-    """Runs `episodes` test episodes with the trained policy (epsilon 0) when training reached max_epochs."""
+    """Runs `episodes` test episodes with the trained policy (epsilon 0) when training reached max_epochs.
+
+    Args:
+        episodes: test episodes at the end of the fit (the paper: 100; 0: none).
+        num_envs: environments run in parallel, the policy batched over them.
+        record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
+        seed: test episode k is reset with seed `seed + k`; the policy's sampling is seeded with it too.
+    """
 
     def __init__(self, episodes: int = 100, num_envs: int = 8, record: int = 0, seed: int = 0) -> None:
         self.episodes = episodes

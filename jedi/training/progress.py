@@ -36,7 +36,11 @@ def projected_epoch_s(update_s: dict[str, float], updates: dict[str, int], later
 
 
 class ProgressLine(L.Callback):
-    """Prints `epoch 12/1000 | env 11,100/100,000 | return 3.0 | D 0.12 R 0.31 AC -0.02 | 41.2s/epoch | ETA 11h17m`."""
+    """Prints `epoch 12/1000 | env 11,100/100,000 | return 3.0 | D 0.12 R 0.31 AC -0.02 | 41.2s/epoch | ETA 11h17m`.
+
+    Args:
+        every_n_epochs: print the line at the end of every this-many epochs.
+    """
 
     def __init__(self, every_n_epochs: int = 1) -> None:
         self.every_n_epochs = every_n_epochs
