@@ -87,5 +87,5 @@ def test_a_diamond_agent_without_the_pixel_plugin_is_refused_in_one_line(tmp_pat
             str(tmp_path / "run")]
     assert main(["evaluate", *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("jedi: error:") and "pixel_diffusion" in err
+    assert err.startswith("jedi evaluate: error:") and "pixel_diffusion" in err
     assert not (tmp_path / "run" / "scores.json").exists()

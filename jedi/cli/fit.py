@@ -4,21 +4,24 @@ from __future__ import annotations
 
 import os
 import sys
-import warnings
+from argparse import ArgumentError
 from pathlib import Path
 from typing import Any
 
 import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI, SaveConfigCallback
-from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
 
 from jedi.agent.agent import Agent
+from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
+from jedi.cli.print_config import print_config, split_print_config
+from jedi.cli.quiet import quiet_lightning
+from jedi.cli.run_config import resolve_run_config, seed_value
 from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.replay import ReplayError
 from jedi.games import UnknownGameError, num_actions
-from jedi.run.checkpoints import AtomicCheckpointIO, CheckpointError, load_checkpoint_file
+from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
 from jedi.run.lock import RunLockedError, lock_run
 from jedi.training.checkpoint import EpochCheckpoint
 from jedi.training.collector import EnvCollector
@@ -27,11 +30,6 @@ from jedi.training.evaluation import FinalEvaluation
 from jedi.training.progress import ProgressLine
 
 CONFIG_FILE = "config.yaml"
-
-
-def seed_value(seed: Any) -> int:
-    """The integer seed of `seed_everything` (0 when it is true/false rather than a number)."""
-    return seed if isinstance(seed, int) and not isinstance(seed, bool) else 0
 
 
 def set_cpu_threads() -> None:
@@ -49,7 +47,7 @@ class SaveRunConfig(SaveConfigCallback):
             return
         path = Path(trainer.default_root_dir) / self.config_filename
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.parser.save(self.config, str(path), skip_none=False, overwrite=True, multifile=self.multifile)
+        self.parser.save(self.config, str(path), skip_unset=False, overwrite=True, multifile=self.multifile)
         self.already_saved = True
 
 
@@ -86,55 +84,67 @@ class JediCLI(LightningCLI):
         parser.link_arguments("data.game", "model.num_actions", compute_fn=num_actions)
         parser.link_arguments("data.game", "model.dynamics.init_args.num_actions", compute_fn=num_actions)
 
+    def parse_arguments(self, parser: LightningArgumentParser, args: list[str]) -> None:
+        """Parse `args` (`--print_config` held back until the run's values are filled in); a rejected command line or
+        config file is a one-line ConfigError, an unknown key with the closest known one as a did-you-mean."""
+        args, self.print_config_options = split_print_config(list(args))
+        try:
+            super().parse_arguments(parser, args)
+        except ArgumentError as e:
+            command = self._subcommand_parsers.get(args[0]) if args and hasattr(self, "_subcommand_parsers") else None
+            raise ConfigError(error_line(str(e), parser_keys(command or parser))) from None
+
     def before_instantiate_classes(self) -> None:
-        """Default run directory from the game and seed; checkpoints inside it; dataloaders reloaded every epoch.
+        """Fill in the run's values (`resolve_run_config`); print them for `--print_config`, else lock the run.
 
         `fit` locks the run directory first: a second fit on it ends with a one-line error before touching it.
         """
         cfg = self.config[self.subcommand] if self.subcommand else self.config
-        trainer = cfg.trainer
-        if not trainer.default_root_dir:
-            trainer.default_root_dir = f"runs/{cfg.data.game}-seed{seed_value(cfg.seed_everything)}"
-        for key in ("checkpoint", "periodic_checkpoint"):
-            if not cfg[key].dirpath:
-                cfg[key].dirpath = str(Path(trainer.default_root_dir) / "checkpoints")
-        trainer.reload_dataloaders_every_n_epochs = 1  # each epoch samples from the data collected at its start
+        resolve_run_config(cfg)
+        if self.print_config_options is not None:
+            print_config(self._parser(self.subcommand), cfg, self.print_config_options)
         if self.subcommand == "fit":
-            self.run_lock = lock_run(Path(trainer.default_root_dir))  # held until this process ends
+            self.run_lock = lock_run(Path(cfg.trainer.default_root_dir))  # held until this process ends
 
     def _parse_ckpt_path(self) -> None:
-        """Read a given checkpoint file with `load_checkpoint_file` first: a corrupt one is a one-line CheckpointError."""
+        """Read a given checkpoint file with `load_checkpoint_file` first: a corrupt one is a one-line CheckpointError,
+        and so are hyperparameters in it that the config's parser rejects."""
         subcommand = self.config.get("subcommand")
         path = self.config[subcommand].get("ckpt_path") if subcommand else None
         if path and Path(path).is_file():
             load_checkpoint_file(path)
-        super()._parse_ckpt_path()
+        try:
+            super()._parse_ckpt_path()
+        except ArgumentError as e:
+            raise CheckpointError(f"{path}: its hyperparameters do not fit the config: {error_line(str(e), [])}") from None
 
-    def _instantiate_trainer(self, config: dict[str, Any], callbacks: list[Any]) -> JediTrainer:
-        """Default loggers (TensorBoard and CSV in the run directory) and atomic checkpoint files."""
-        root = config["default_root_dir"]
-        if config.get("logger") in (None, True):
-            config["logger"] = [TensorBoardLogger(root, name="tensorboard", version=""),
-                                CSVLogger(root, name="csv", version="")]
-        if not config.get("plugins"):
-            config["plugins"] = [AtomicCheckpointIO()]
-        return super()._instantiate_trainer(config, callbacks)
+
+PARSER_KWARGS = {"prog": "jedi", "parser_mode": "omegaconf", "exit_on_error": False, "allow_abbrev": False}
 
 
 def make_cli(argv: list[str], run: bool = True) -> JediCLI:
-    """The CLI over `argv` (`run=False`: no subcommand, only the config parsed and the classes built)."""
-    warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended")  # `jedi` passes its own argv
-    return JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
-                   save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
-                   parser_kwargs={"parser_mode": "omegaconf"}, args=argv, auto_configure_optimizers=False, run=run)
+    """The CLI over `argv` (`run=False`: no subcommand, only the config parsed and the classes built).
+
+    Options are never abbreviated (`--trainer.max_epoch` is an unknown key); parse errors raise ConfigError.
+    """
+    subcommands = {name: dict(PARSER_KWARGS) for name in JediCLI.subcommands()}  # explicit, whatever jsonargparse passes on
+    with quiet_lightning():
+        return JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
+                       save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
+                       parser_kwargs=PARSER_KWARGS | subcommands, args=argv, auto_configure_optimizers=False, run=run)
 
 
 def main(argv: list[str]) -> int:
-    """Run `jedi fit|evaluate ARGS`; bad checkpoints, games, replays and a locked run end with a one-line error, status 2."""
+    """Run `jedi fit|evaluate ARGS`; bad keys and values, checkpoints, games, replays and a locked run end with a
+    one-line error (a parse error adds a line pointing to --help) and exit status 2."""
     set_cpu_threads()
+    command = f"jedi {argv[0] if argv else 'fit'}"
     try:
         make_cli(argv)
+    except ConfigError as e:
+        print(f"{command}: error: {e}\n{command} --help lists every key", file=sys.stderr)
+        return 2
     except (CheckpointError, ReplayError, RunLockedError, UnknownGameError) as e:
-        print(f"jedi: error: {e}", file=sys.stderr)
+        print(f"{command}: error: {e}", file=sys.stderr)
         return 2
     return 0
