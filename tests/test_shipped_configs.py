@@ -55,7 +55,7 @@ def test_every_config_flag_form_is_resolved():
 def test_fit_with_an_unknown_config_is_a_one_line_error(capsys):
     assert fit_main(["fit", "--config", "nope.yaml"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("jedi: error: --config nope.yaml: no such config file") and err.count("\n") == 1
+    assert err.startswith("jedi fit: error: --config nope.yaml: no such config file") and err.count("\n") == 1
 
 
 def test_a_configs_directory_resolves_to_the_shipped_one():

@@ -39,6 +39,17 @@ class Agent(L.LightningModule):
     2-core CPU (oneDNN, docs/benchmarks.md); off by default, the NCHW layout of DIAMOND's code.
     Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
     warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
+
+    Args:
+        num_actions: size of the game's action set (`jedi fit` sets it from `data.game`).
+        dynamics: the dynamics plugin, e.g. `class_path: jedi.models.dynamics.LatentDiffusion` (JEDI, the default)
+            or `jedi.models.dynamics.PixelDiffusion` (DIAMOND), and its `init_args`.
+        reward_end: R's architecture (res-block channels and depths, conditioning and LSTM sizes, input pair,
+            downsampling, attention).
+        world_model_optim: the optimizers of D(+E) and of R(+E): learning rate, warm-up steps, grad-norm clip.
+        actor_critic: the actor-critic's size, imagination horizon, λ-return and loss weights, and optimizer.
+        method: the name of the run in scores.json (default: the dynamics plugin's, e.g. "JEDI").
+        channels_last: store conv weights and activations as NHWC (faster on CPU with oneDNN); false: NCHW.
     """
 
     def __init__(

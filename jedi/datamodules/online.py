@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -16,9 +15,6 @@ from jedi.datamodules.phases import IMAGINATION, Phase, check_phases, diamond_ph
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
 from jedi.games import resolve_game
-
-# PhaseBatches defines __len__ so progress bars know the epoch's length; it is exact here (num_workers=0).
-warnings.filterwarnings("ignore", message="Your `IterableDataset` has `__len__` defined")
 
 
 def segments_to_batch(phase: str, segments: Segments) -> dict[str, Any]:
@@ -41,6 +37,7 @@ class PhaseBatches(IterableDataset):
         self.datamodule = datamodule
 
     def __len__(self) -> int:
+        """Batches in the epoch, exact (num_workers=0), so that Lightning knows the epoch's length."""
         return sum(self.datamodule.schedule().values())
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
@@ -57,6 +54,17 @@ class OnlineReplayDataModule(L.LightningDataModule):
     never inside them: `state_dict()` holds only lengths, a fingerprint and the sampler's RNG state.
     `game` and `env` (keyword arguments of `jedi.envs.make_env`) name the environment the run collects from
     and is evaluated on; `jedi fit` passes them to the collector.
+
+    Args:
+        game: any of the 26 Atari100k games (case-insensitive), or Catch.
+        env: keyword arguments of `jedi.envs.make_env`, e.g. `{frame_skip: [2, 6]}` (the stochastic variant).
+        replay_dir: where the replay's files live (default `<trainer.default_root_dir>/replay`).
+        frame_shape: (height, width, channels) of a stored frame.
+        phases: per training phase (`dynamics`, `reward_end`, `actor_critic`, trained in this order): batch size, segment length,
+            updates per epoch and in the first epoch (default: DIAMOND's).
+        recency: sampling weights of the episodes split into this many chronological groups, oldest first
+            (DIAMOND's: 0.1, 0.1, 0.1, 0.7); null: every step equally likely.
+        seed: seed of the segment sampler (`jedi fit` sets it from `seed_everything`).
     """
 
     def __init__(
