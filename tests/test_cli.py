@@ -207,7 +207,8 @@ def test_an_agent_built_from_modules_warns_nothing():
         warnings.simplefilter("always")
         agent = Agent(4, LatentDiffusion(4, channels=(16,), cond_dim=16))
     assert not [str(w.message) for w in caught if "nn.Module" in str(w.message)]
-    assert agent.hparams["dynamics"] == {"class_path": "jedi.models.dynamics.latent_diffusion.LatentDiffusion"}
+    assert agent.hparams["dynamics"]["class_path"] == "jedi.models.dynamics.latent_diffusion.LatentDiffusion"
+    assert agent.hparams["dynamics"]["init_args"]["channels"] == (16,)  # the plugin's arguments (docs/plugins.md)
 
 
 def module_level_warning_filters(path: Path) -> list[int]:

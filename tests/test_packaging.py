@@ -18,7 +18,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 # Core dependencies that jedi/ never imports but needs at run time.
 RUNTIME_ONLY = {
-    "jsonargparse",  # LightningCLI's parser; its omegaconf extra for parser_mode="omegaconf"
     "tensorboard",  # Lightning's TensorBoardLogger, a default logger of `jedi fit`
 }
 TOOL_MODULES = {p.stem for p in (ROOT / "tools").glob("*.py")}  # tests and tools import tools/ by name
