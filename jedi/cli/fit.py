@@ -13,6 +13,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI, SaveConfigCallback
 
 from jedi.agent.agent import Agent
+from jedi.cli.lightning_private import CheckpointHparamsErrors
 from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
 from jedi.cli.print_config import print_config, split_print_config
 from jedi.cli.quiet import quiet_lightning
@@ -22,10 +23,9 @@ from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.phases import PhaseError
 from jedi.datamodules.replay import ReplayError
 from jedi.games import UnknownGameError, num_actions
-from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
+from jedi.run.checkpoints import CheckpointError
 from jedi.run.configs import ConfigNotFoundError, resolve_config
 from jedi.run.lock import RunLockedError, lock_run
-from jedi.training.checkpoint import EpochCheckpoint
 from jedi.training.collector import EnvCollector
 from jedi.training.diagnostics import WorldModelDiagnostics
 from jedi.training.evaluation import FinalEvaluation
@@ -54,7 +54,7 @@ class SaveRunConfig(SaveConfigCallback):
         self.already_saved = True
 
 
-class JediCLI(LightningCLI):
+class JediCLI(CheckpointHparamsErrors, LightningCLI):
     """The Agent fitted on the online replay, with the collector, checkpoints, progress line and final evaluation.
 
     Every run lives in `trainer.default_root_dir` (default `runs/<game>-seed<seed>`): config.yaml, checkpoints/,
@@ -69,13 +69,15 @@ class JediCLI(LightningCLI):
     def add_arguments_to_parser(self, parser: LightningArgumentParser) -> None:
         """The run's callbacks as top-level keys, and the values derived from the game and the seed."""
         parser.add_lightning_class_args(EnvCollector, "collector")
-        parser.add_lightning_class_args(EpochCheckpoint, "checkpoint")
+        parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
         parser.add_lightning_class_args(ModelCheckpoint, "periodic_checkpoint")
         parser.add_lightning_class_args(ProgressLine, "progress")
         parser.add_lightning_class_args(WorldModelDiagnostics, "diagnostics")
         parser.add_lightning_class_args(FinalEvaluation, "evaluation")
         parser.set_defaults({
-            "checkpoint.save_last": True, "checkpoint.save_top_k": 0, "checkpoint.every_n_epochs": 1,
+            # last.ckpt every epoch: the newest checkpoint (no monitor) kept under one name, which `--ckpt_path last` finds
+            "checkpoint.filename": "last", "checkpoint.save_top_k": 1, "checkpoint.every_n_epochs": 1,
+            "checkpoint.enable_version_counter": False,
             "periodic_checkpoint.save_top_k": -1, "periodic_checkpoint.every_n_epochs": 50,
             "periodic_checkpoint.filename": "epoch{epoch:04d}", "periodic_checkpoint.auto_insert_metric_name": False,
         })
@@ -108,18 +110,6 @@ class JediCLI(LightningCLI):
             print_config(self._parser(self.subcommand), cfg, self.print_config_options)
         if self.subcommand == "fit":
             self.run_lock = lock_run(Path(cfg.trainer.default_root_dir))  # held until this process ends
-
-    def _parse_ckpt_path(self) -> None:
-        """Read a given checkpoint file with `load_checkpoint_file` first: a corrupt one is a one-line CheckpointError,
-        and so are hyperparameters in it that the config's parser rejects."""
-        subcommand = self.config.get("subcommand")
-        path = self.config[subcommand].get("ckpt_path") if subcommand else None
-        if path and Path(path).is_file():
-            load_checkpoint_file(path)
-        try:
-            super()._parse_ckpt_path()
-        except ArgumentError as e:
-            raise CheckpointError(f"{path}: its hyperparameters do not fit the config: {error_line(str(e), [])}") from None
 
 
 PARSER_KWARGS = {"prog": "jedi", "parser_mode": "omegaconf", "exit_on_error": False, "allow_abbrev": False}
