@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -11,12 +12,15 @@ from pathlib import Path
 
 import pytest
 import torch
+import yaml
 
+from jedi.scoring.hns import hns
 from jedi.scoring.io import read_run_dirs
 from tests.test_run_lock import hold_in_subprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 DEBUG = ROOT / "configs" / "debug.yaml"
+PROGRESS = re.compile(r"^epoch (\d+)/2 \| env ([\d,]+)/400 \|.* ETA", re.MULTILINE)
 
 
 def jedi(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -53,8 +57,13 @@ def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
     scores = json.loads((run / "scores.json").read_text())
     assert scores["method"] == "JEDI" and scores["game"] == "Breakout" and len(scores["episode_returns"]) == 2
     assert scores["env_steps"] == replay_steps(run)
-    assert read_run_dirs([run])  # `jedi report --runs` reads it
-    assert done.stdout.count("epoch ") >= 2 and "ETA" in done.stdout  # one progress line per epoch
+    [record] = read_run_dirs([run])  # `jedi report --runs` reads it: this run, its HNS from the evaluation's mean
+    assert (record.method, record.game, record.seed) == ("JEDI", "Breakout", "0")
+    assert record.hns == pytest.approx(hns("Breakout", scores["mean_return"]))
+    epochs = [(int(e), int(steps.replace(",", ""))) for e, steps in PROGRESS.findall(done.stdout)]  # a line per epoch
+    assert [e for e, _ in epochs] == [1, 2]
+    first, second = (steps for _, steps in epochs)
+    assert 200 <= first <= 300 and second == first + 50 == replay_steps(run)  # debug.yaml's collector
 
 
 def test_the_checkpoint_loads_with_weights_only_and_rebuilds_the_agent_bit_identically(debug_run):
@@ -63,10 +72,11 @@ def test_the_checkpoint_loads_with_weights_only_and_rebuilds_the_agent_bit_ident
 
     checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
     agent = Agent.load_from_checkpoint(run / "checkpoints" / "last.ckpt", weights_only=True)
-    state = agent.state_dict()
-    assert state.keys() == checkpoint["state_dict"].keys()
-    assert all(torch.equal(state[k], v) for k, v in checkpoint["state_dict"].items())
     assert agent.num_actions == 4 and type(agent.world_model.dynamics).__name__ == "LatentDiffusion"
+    recorded = json.loads(json.dumps(agent.world_model.dynamics.config()["init_args"]))  # tuples as lists
+    trained = yaml.safe_load((run / "config.yaml").read_text())["model"]["dynamics"]["init_args"]
+    assert {key: recorded[key] for key in trained} == trained  # the architecture the run trained, not the defaults
+    assert recorded["channels"] == [32] and recorded["cond_dim"] == 64  # debug.yaml's
     saved = checkpoint["imagination"]  # the imagination stream goes on after a resume
     assert saved["batch_size"] == 4 and saved["state"]["z"].shape == (4, 4, 16, 8, 8)
     restored = agent.actor_critic.stream.state

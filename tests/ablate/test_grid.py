@@ -141,11 +141,13 @@ def test_the_plain_table_is_printed_only_when_a_state_changes(tmp_path):
     assert "failed (exit 1)" in last and "1 running, 0 pending, 0 done, 1 failed, 0 skipped(done)" in last
 
 
-def fake_fit(tmp_path: Path, sleep_s: float):
-    """A start_cell that runs a small Python process: records its CUDA_VISIBLE_DEVICES, sleeps, writes scores.json."""
+def fake_fit(tmp_path: Path, sleep_s: float | dict[str, float]):
+    """A start_cell that runs a small Python process: records its CUDA_VISIBLE_DEVICES, sleeps (per game, if a dict),
+    writes scores.json."""
     def start(cell, extra, env=None):
+        sleep = sleep_s[cell.game] if isinstance(sleep_s, dict) else sleep_s
         code = (f"import os, time; open({str(tmp_path / cell.game)!r}, 'w').write(os.environ.get('CUDA_VISIBLE_DEVICES', '-'));"
-                f" time.sleep({sleep_s}); os.makedirs({str(cell.run_dir)!r}, exist_ok=True); open({str(cell.scores)!r}, 'w')")
+                f" time.sleep({sleep}); os.makedirs({str(cell.run_dir)!r}, exist_ok=True); open({str(cell.scores)!r}, 'w')")
         return local.subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
     return start
 
@@ -165,14 +167,15 @@ class Recorder:
 def test_the_local_launcher_runs_n_at_once_each_on_the_least_busy_gpu(tmp_path, monkeypatch):
     grid = cells(tmp_path, variants="jedi", games_="Breakout,Pong,Boxing")
     monkeypatch.setenv("CUDA_VISIBLE_DEVICES", "3,5")
-    monkeypatch.setattr(local, "start_cell", fake_fit(tmp_path, 1.5))
+    # Breakout runs long, Pong short: Boxing, started when Pong ends, must go to Pong's GPU, the free one
+    monkeypatch.setattr(local, "start_cell", fake_fit(tmp_path, {"Breakout": 4.0, "Pong": 0.2, "Boxing": 0.2}))
     statuses = {cell: Status() for cell in grid}
     display = Recorder(statuses)
     local.run_local(statuses, [], display, max_parallel=None)  # one per GPU: 2 at once
     assert all(s.state == DONE for s in statuses.values())
     assert max(display.running) == 2
-    gpus = [(tmp_path / game).read_text() for game in ("Breakout", "Pong", "Boxing")]
-    assert sorted(gpus[:2]) == ["3", "5"] and gpus[2] in ("3", "5")
+    gpu = {game: (tmp_path / game).read_text() for game in ("Breakout", "Pong", "Boxing")}
+    assert {gpu["Breakout"], gpu["Pong"]} == {"3", "5"} and gpu["Boxing"] == gpu["Pong"]
 
 
 def test_an_interrupted_local_launcher_stops_its_fits(tmp_path, monkeypatch):
