@@ -38,9 +38,14 @@ def test_the_latents_and_the_reward_end_loss_match_nchw() -> None:
     torch.testing.assert_close(loss_b, loss_a, rtol=1e-4, atol=1e-5)
 
 
-def test_an_nhwc_state_dict_loads_into_an_nchw_agent_with_equal_values() -> None:
-    nchw, nhwc = agent_pair()
+def test_weights_trained_in_nhwc_load_into_an_nchw_agent_and_give_its_losses() -> None:
+    _, nhwc = agent_pair()
+    optimizer = torch.optim.SGD(nhwc.world_model.reward_end.parameters(), lr=0.1)
+    loss, _ = nhwc.phase_loss(random_batch("reward_end", 4, 6, seed=1))
+    loss.backward()
+    optimizer.step()  # NHWC weights that no NCHW agent has had
     fresh = Agent(num_actions=3, dynamics=tiny_dynamics())
     fresh.load_state_dict(nhwc.state_dict())
-    for (name, a), b in zip(nchw.state_dict().items(), fresh.state_dict().values(), strict=True):
-        assert torch.equal(a, b), name
+    batch = random_batch("reward_end", 4, 6, seed=2)
+    torch.testing.assert_close(fresh.phase_loss(batch)[0], nhwc.phase_loss(batch)[0], rtol=1e-4, atol=1e-5)
+    assert all(p.is_contiguous() for p in fresh.parameters())  # loading keeps the receiving agent's layout
