@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from jedi.games import games
+from jedi.games import games, read_data_csv
 
 from .conftest import write_csv
 
@@ -87,10 +87,14 @@ def test_partial_coverage_is_reported(tmp_path, split):
     assert f"A lacks 11 agent_optimal game(s): {split.agent_optimal[2]}" in r.stderr
 
 
-def test_threshold_changes_the_split(tmp_path):
+def test_threshold_changes_the_split(tmp_path, split):
     out = tmp_path / "o.json"
     assert jedi("report", "--baselines", "--quiet", "--reps", "10", "--threshold", "1.0", "--json", str(out)).returncode == 0
-    assert json.loads(out.read_text())["methods"]["JEDI"]["agent_optimal"]["n_games"] == 10
+    reference = {r["game"]: (float(r["random"]), float(r["human"])) for r in read_data_csv("atari100k_reference_scores.csv")}
+    average = {r["game"]: float(r["score"]) for r in read_data_csv("atari100k_average_agent_scores.csv")}
+    above = [g for g, s in average.items() if (s - reference[g][0]) / (reference[g][1] - reference[g][0]) > 1.0]
+    assert 0 < len(above) < len(split.agent_optimal)  # a higher threshold than the paper's: fewer AO games
+    assert json.loads(out.read_text())["methods"]["JEDI"]["agent_optimal"]["n_games"] == len(above)
 
 
 @pytest.mark.parametrize(

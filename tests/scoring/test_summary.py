@@ -11,7 +11,7 @@ from jedi.scoring.summary import IncompleteScoresError, summarize, summarize_all
 
 def test_reproduces_every_paper_aggregate(baselines, split, paper_aggregates):
     doc = summarize_all(list(baselines.values()), split)
-    assert len(paper_aggregates) == 93
+    assert {row["method"] for row in paper_aggregates} == set(baselines)  # every method's printed aggregates
     for row in paper_aggregates:
         value = doc["methods"][row["method"]][row["subset"]][row["metric"]]
         if row["metric"] == "superhuman":
