@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -46,8 +47,13 @@ def test_the_lock_of_a_killed_process_is_released_and_waiters_see_it(tmp_path):
 def test_wait_until_unlocked_returns_as_soon_as_the_holder_exits(tmp_path):
     run = tmp_path / "run"
     process = hold_in_subprocess(run)
-    subprocess.Popen(["sh", "-c", f"sleep 1; kill -TERM {process.pid}"])
+    timer = threading.Timer(1.0, process.terminate)  # the holder ends 1 s from now
     start = time.monotonic()
-    assert wait_until_unlocked(run, 60.0)
-    assert 0.9 <= time.monotonic() - start < 30.0
-    process.wait()
+    timer.start()
+    try:
+        assert wait_until_unlocked(run, 60.0)
+        assert 0.9 <= time.monotonic() - start < 30.0
+    finally:
+        timer.cancel()
+        process.kill()
+        process.wait()
