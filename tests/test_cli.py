@@ -20,6 +20,7 @@ from jedi.cli.fit import main, make_cli
 from jedi.cli.parse_errors import error_line
 from jedi.cli.print_config import split_print_config
 from jedi.cli.quiet import LITLOGGER_TIP, quiet_lightning
+from jedi.cli.run_config import portable, resolve_run_config
 
 ROOT = Path(__file__).resolve().parents[1]
 DEBUG = ROOT / "configs" / "debug.yaml"
@@ -232,3 +233,15 @@ def test_no_module_sets_a_warning_filter_when_imported():
     found = {str(p.relative_to(ROOT)): lines for p in sorted((ROOT / "jedi").rglob("*.py"))
              if (lines := module_level_warning_filters(p))}
     assert found == {}
+
+
+def test_a_runs_saved_config_reused_elsewhere_derives_its_paths_for_the_new_directory(tmp_path):
+    cli = make_cli(["--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "A")], run=False)
+    saved = portable(cli.config)  # what config.yaml holds
+    assert [saved[k] for k in ("data.replay_dir", "checkpoint.dirpath", "trainer.logger", "trainer.plugins")] == [None] * 4
+    saved.trainer.default_root_dir = str(tmp_path / "B")
+    resolve_run_config(saved)
+    assert saved["data.replay_dir"] == str(tmp_path / "B" / "replay")
+    assert saved["checkpoint.dirpath"] == saved["periodic_checkpoint.dirpath"] == str(tmp_path / "B" / "checkpoints")
+    assert [lg.init_args.save_dir for lg in saved.trainer.logger] == [str(tmp_path / "B")] * 2
+    assert cli.config["data.replay_dir"] == str(tmp_path / "A" / "replay")  # the run's own config is left alone

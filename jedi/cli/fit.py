@@ -17,7 +17,7 @@ from jedi.cli.lightning_private import CheckpointHparamsErrors
 from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
 from jedi.cli.print_config import print_config, split_print_config
 from jedi.cli.quiet import quiet_lightning
-from jedi.cli.run_config import resolve_run_config, seed_value
+from jedi.cli.run_config import portable, resolve_run_config, seed_value
 from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.phases import PhaseError
@@ -42,7 +42,8 @@ def set_cpu_threads() -> None:
 
 
 class SaveRunConfig(SaveConfigCallback):
-    """Writes the resolved config to `<run>/config.yaml` (overwritten on resume, so it is the last one used)."""
+    """Writes the config to `<run>/config.yaml` (overwritten on resume, so it is the last one used), without the
+    paths derived from the run directory (`portable`), so it can start another run elsewhere."""
 
     def setup(self, trainer: JediTrainer, pl_module: Any, stage: str) -> None:
         """Save the config once, into the run directory."""
@@ -50,7 +51,7 @@ class SaveRunConfig(SaveConfigCallback):
             return
         path = Path(trainer.default_root_dir) / self.config_filename
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.parser.save(self.config, str(path), skip_unset=False, overwrite=True, multifile=self.multifile)
+        self.parser.save(portable(self.config), str(path), skip_unset=False, overwrite=True, multifile=self.multifile)
         self.already_saved = True
 
 

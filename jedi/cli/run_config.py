@@ -35,11 +35,27 @@ def resolve_run_config(cfg: Namespace) -> None:
     root = run_dir(cfg)
     trainer = cfg.trainer
     trainer.default_root_dir = str(root)
-    for key in ("checkpoint", "periodic_checkpoint"):
-        cfg[key].dirpath = cfg[key].dirpath or str(root / "checkpoints")
-    cfg.data.replay_dir = cfg.data.replay_dir or str(root / "replay")
-    if trainer.logger in (None, True):
-        trainer.logger = [class_spec(TENSORBOARD, save_dir=str(root), name="tensorboard", version=""),
-                          class_spec(CSV, save_dir=str(root), name="csv", version="")]
-    trainer.plugins = trainer.plugins or [class_spec(CHECKPOINT_IO)]
+    for key, value in derived_values(root).items():
+        unset = cfg[key] in (None, True) if key == "trainer.logger" else not cfg[key]  # logger: true means the default
+        if unset:
+            cfg[key] = value
     trainer.reload_dataloaders_every_n_epochs = 1
+
+
+def derived_values(root: Path) -> dict[str, Any]:
+    """What `resolve_run_config` fills in for a run in `root`, by dotted key."""
+    return {"checkpoint.dirpath": str(root / "checkpoints"), "periodic_checkpoint.dirpath": str(root / "checkpoints"),
+            "data.replay_dir": str(root / "replay"),
+            "trainer.logger": [class_spec(TENSORBOARD, save_dir=str(root), name="tensorboard", version=""),
+                               class_spec(CSV, save_dir=str(root), name="csv", version="")],
+            "trainer.plugins": [class_spec(CHECKPOINT_IO)]}
+
+
+def portable(cfg: Namespace) -> Namespace:
+    """A copy of a resolved config without the values derived from its run directory: a run's `config.yaml`, which
+    reused with another `trainer.default_root_dir` derives them for that directory instead of writing into this one."""
+    out = cfg.clone()
+    for key, value in derived_values(Path(out.trainer.default_root_dir)).items():
+        if out[key] == value:
+            out[key] = None
+    return out
