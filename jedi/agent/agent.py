@@ -35,8 +35,8 @@ class Agent(L.LightningModule):
     """A `WorldModel` (dynamics plugin + R) and an `ActorCritic`, trained by phase with manual optimization.
 
     `method` names the run in scores.json (default: the dynamics plugin's, e.g. "JEDI"); ablation configs set it.
-    `channels_last` stores every conv weight, and so every conv activation, as NHWC: ~11% faster updates on a
-    2-core CPU (oneDNN, docs/benchmarks.md); off by default, the NCHW layout of DIAMOND's code.
+    `channels_last` stores every conv weight, and so every conv activation, as NHWC (docs/benchmarks.md has its
+    speed); off by default, the NCHW layout of DIAMOND's code.
     Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
     warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
 
