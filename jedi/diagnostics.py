@@ -61,7 +61,8 @@ def _accuracy(hit: torch.Tensor, where: torch.Tensor) -> float:
 def reward_end_scores(world_model: Any, z: torch.Tensor, seg: Segments, first: int) -> dict[str, float]:
     """R on states z (B, L, *S) at steps first..L-2: accuracy on non-zero rewards and on terminations, and the return.
 
-    `reward_accuracy`: argmax class right on the steps with a non-zero real reward; `end_accuracy`: termination
+    `reward_accuracy`: argmax class right on the steps with a non-zero real reward (`_positive` / `_negative`: on
+    those with a positive / negative one, so a bias towards one sign shows); `end_accuracy`: termination
     predicted (p > 0.5) on the real terminal steps; `no_end_accuracy`: not predicted on the other steps; `predicted_return`:
     the mean over segments of the summed expected reward class, p(+1) - p(-1).
     """
@@ -69,7 +70,10 @@ def reward_end_scores(world_model: Any, z: torch.Tensor, seg: Segments, first: i
     reward_p, end_p = reward_p[:, first:], end_p[:, first:]  # (B, T, 3), (B, T)
     target = reward_class(seg["reward"][:, first:])  # (B, T) in {0, 1, 2}
     terminated = seg["terminated"][:, first:].bool()  # (B, T)
-    return {"reward_accuracy": _accuracy(reward_p.argmax(-1) == target, target != 1),
+    hit = reward_p.argmax(-1) == target  # (B, T)
+    return {"reward_accuracy": _accuracy(hit, target != 1),
+            "reward_accuracy_positive": _accuracy(hit, target == 2),
+            "reward_accuracy_negative": _accuracy(hit, target == 0),
             "end_accuracy": _accuracy(end_p > 0.5, terminated),
             "no_end_accuracy": _accuracy(end_p <= 0.5, ~terminated),
             "predicted_return": float((reward_p[..., 2] - reward_p[..., 0]).sum(-1).mean())}

@@ -102,6 +102,7 @@ def test_reward_scores_count_only_non_zero_rewards_and_terminal_steps():
     world_model = SimpleNamespace(reward_end=ScriptedR(logits))
     scores = reward_end_scores(world_model, torch.zeros(3, 10, 1), seg, first=N)
     assert scores["reward_accuracy"] == pytest.approx(2 / 3)  # +1 right, -1 right, +1 wrong
+    assert scores["reward_accuracy_positive"] == 0.5 and scores["reward_accuracy_negative"] == 1.0
     assert scores["end_accuracy"] == 0.0 and scores["no_end_accuracy"] == 1.0
     p = torch.softmax(torch.tensor([5.0, -5.0, -5.0]), 0)
     per_step = float(p[2] - p[0])  # each of the 3 x 5 scored steps but segment 0's last, which gives -per_step
