@@ -123,6 +123,7 @@ class Agent(L.LightningModule):
     def log_epoch(self) -> None:
         """Log the epoch's mean of every component's logs and each optimizer's learning rate."""
         logs = {key: sum(values) / len(values) for key, values in self._logs.items()}
+        logs |= {f"reward_end/{key}": value for key, value in self.world_model.reward_end_metrics().items()}
         for phase, optimizer in zip(PHASES, self.optimizers(), strict=True):
             logs[f"lr/{phase}"] = optimizer.param_groups[0]["lr"]
         self._logs.clear()

@@ -7,10 +7,13 @@ from typing import Any
 
 import lightning as L
 import torch
+from torchmetrics.classification import BinaryF1Score, MulticlassF1Score, MulticlassRecall
 
 from jedi.agent.optim import Optim, OptimConfig, component_optimizer
 from jedi.models.dynamics import Dynamics
-from jedi.models.reward_end import RewardEndModel, reward_end_loss
+from jedi.models.reward_end import RewardEndModel, reward_class, reward_end_loss
+
+REWARD_CLASSES = ("negative", "zero", "positive")  # reward_class's 0, 1, 2
 
 
 @dataclass
@@ -55,6 +58,10 @@ class WorldModel(L.LightningModule):
         self.reward_end = RewardEndModel(num_actions, dynamics.state_shape, cfg.channels, tuple(cfg.depths), cfg.cond_dim,
                                          cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
         self.optim = optim or WorldModelOptim()
+        # R on its training batches over an epoch (`reward_end_metrics`); torchmetrics states are not checkpointed
+        self.reward_recall = MulticlassRecall(3, average="none")
+        self.reward_f1 = MulticlassF1Score(3, average="macro")
+        self.end_f1 = BinaryF1Score()
 
     def encode(self, obs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
         """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape); padding (mask (B, L) false) as gray frames."""
@@ -70,9 +77,31 @@ class WorldModel(L.LightningModule):
         mask = batch["mask_step"]
         if self.reward_end.pair:
             rew, end, _ = self.reward_end(states[:, :-1], batch["action"][:, :-1], states[:, 1:])
-            return reward_end_loss(rew, end, batch["reward"][:, :-1], batch["terminated"][:, :-1], mask[:, :-1])
+            return self.scored(rew, end, batch["reward"][:, :-1], batch["terminated"][:, :-1], mask[:, :-1])
         rew, end, _ = self.reward_end(states, batch["action"])  # (B, L, 3), (B, L, 2)
-        return reward_end_loss(rew, end, batch["reward"], batch["terminated"], mask)
+        return self.scored(rew, end, batch["reward"], batch["terminated"], mask)
+
+    def scored(self, rew: torch.Tensor, end: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor,
+               mask: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
+        """`reward_end_loss` on logits rew (B, T, 3), end (B, T, 2), its predictions added to the epoch's metrics."""
+        with torch.no_grad():
+            target = reward_class(reward[mask])  # (N,)
+            predicted = rew[mask].argmax(-1)  # (N,)
+            self.reward_recall.update(predicted, target)
+            self.reward_f1.update(predicted, target)
+            self.end_f1.update(end[mask].argmax(-1), terminated[mask].long())
+        return reward_end_loss(rew, end, reward, terminated, mask)
+
+    def reward_end_metrics(self) -> dict[str, float]:
+        """R's reward recall per class, macro F1 and termination F1 over the batches since the last call; then reset."""
+        if not self.end_f1.update_called:
+            return {}
+        recall = self.reward_recall.compute()  # (3,), NaN-free: a class without examples scores 0
+        logs = {f"reward_recall_{name}": float(r) for name, r in zip(REWARD_CLASSES, recall, strict=True)}
+        logs |= {"reward_f1": float(self.reward_f1.compute()), "end_f1": float(self.end_f1.compute())}
+        for metric in (self.reward_recall, self.reward_f1, self.end_f1):
+            metric.reset()
+        return logs
 
     def make_optimizers(self) -> dict[str, Optim]:
         """{"dynamics": D(+E), "reward_end": R(+E)}; E sits in both at the dynamics' encoder lr scale."""
