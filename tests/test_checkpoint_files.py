@@ -12,7 +12,7 @@ from lightning.pytorch.cli import LightningCLI
 from lightning.pytorch.demos.boring_classes import BoringModel
 
 from jedi.cli.fit import make_cli
-from jedi.run.checkpoints import AtomicCheckpointIO
+from jedi.run.checkpoints import AtomicCheckpointIO, checkpoint_path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEBUG = ROOT / "configs" / "debug.yaml"
@@ -75,3 +75,12 @@ def test_lightning_still_reads_ckpt_path_between_parsing_and_instantiation():
 
     Spy(BoringModel, run=False, args=["--trainer.logger", "false"])
     assert order == ["parse_arguments", "_parse_ckpt_path", "before_instantiate_classes"]
+
+
+def test_a_checkpoint_by_name_or_by_path(tmp_path):
+    run = tmp_path / "run"
+    assert checkpoint_path(run, "last") == run / "checkpoints" / "last.ckpt"
+    assert checkpoint_path(run, "epoch0009.ckpt") == run / "checkpoints" / "epoch0009.ckpt"
+    assert checkpoint_path(run, str(tmp_path / "elsewhere.ckpt")) == tmp_path / "elsewhere.ckpt"  # a path stays one
+    (tmp_path / "here.ckpt").write_bytes(b"")
+    assert checkpoint_path(run, str(tmp_path / "here.ckpt")) == tmp_path / "here.ckpt"

@@ -29,6 +29,7 @@ from jedi.agent.open_loop import imagine_open_loop, reward_end_predictions
 from jedi.envs import make_env
 from jedi.envs.catch import COLUMNS, ROWS, SIZE
 from jedi.envs.episodes import run_episodes
+from jedi.run.checkpoints import checkpoint_path
 
 STEPS = ROWS - 1  # steps of a Catch episode
 IMAGINED_SAMPLES = 8
@@ -71,10 +72,10 @@ def final_reward_probability(agent: Agent, frames: np.ndarray, actions: np.ndarr
 
 
 def probe(run: Path, episodes: int, ckpt: str = "last") -> dict[str, Any]:
-    """Per-column test return and R's catch probabilities of the run's checkpoint `ckpt` (a name in checkpoints/)."""
+    """Per-column test return and R's catch probabilities of the run's checkpoint `ckpt` (a name or a path)."""
     torch.set_num_threads(2)
     torch.manual_seed(0)  # D's imagined samples
-    agent = Agent.load_from_checkpoint(run / "checkpoints" / f"{ckpt}.ckpt", map_location="cpu", weights_only=True).eval()
+    agent = Agent.load_from_checkpoint(checkpoint_path(run, ckpt), map_location="cpu", weights_only=True).eval()
     size = int((yaml.safe_load((run / "config.yaml").read_text())["data"].get("env") or {}).get("size", SIZE))
     results = run_episodes(agent.evaluation_policy(0), "Catch", episodes=episodes, num_envs=10, seed=0, size=size)
     env = make_env("Catch", train=False, size=size)
@@ -95,15 +96,15 @@ def main() -> int:
     """Probe one run and print a table or JSON."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path, help="a Catch run directory (with checkpoints/last.ckpt)")
-    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints, without .ckpt (default last)")
+    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints by name, or a path (default last)")
     p.add_argument("--episodes", type=int, default=100, help="test episodes (default 100, as jedi evaluate)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args()
-    ckpt = a.run / "checkpoints" / f"{a.ckpt.removesuffix('.ckpt')}.ckpt"
+    ckpt = checkpoint_path(a.run, a.ckpt)
     if not ckpt.is_file() or not (a.run / "config.yaml").is_file():
         print(f"catch_probe: {a.run} is not a run directory with config.yaml and {ckpt.relative_to(a.run)}", file=sys.stderr)
         return 2
-    out = probe(a.run, a.episodes, ckpt.stem)
+    out = probe(a.run, a.episodes, str(ckpt))
     if a.json:
         print(json.dumps(out, indent=2))
         return 0

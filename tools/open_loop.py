@@ -36,6 +36,7 @@ from jedi.agent.open_loop import open_loop_report, open_loop_segments  # noqa: E
 from jedi.agent.world_model import WorldModel  # noqa: E402
 from jedi.cli.fit import set_cpu_threads  # noqa: E402
 from jedi.datamodules.replay import EpisodeReplay  # noqa: E402
+from jedi.run.checkpoints import checkpoint_path  # noqa: E402
 
 
 def replay_of(run: Path, checkpoint: dict[str, Any]) -> EpisodeReplay:
@@ -75,11 +76,11 @@ def main() -> int:
     p.add_argument("--segments", type=int, default=200, help="random real segments")
     p.add_argument("--steps", type=int, default=6, help="imagined steps per segment")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints, without .ckpt (default last)")
+    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints by name, or a path (default last)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args()
     set_cpu_threads()
-    ckpt_path = a.run / "checkpoints" / f"{a.ckpt.removesuffix('.ckpt')}.ckpt"
+    ckpt_path = checkpoint_path(a.run, a.ckpt)
     if not ckpt_path.is_file():
         raise SystemExit(f"open_loop: no checkpoint at {ckpt_path}")
     checkpoint = torch.load(ckpt_path, map_location="cpu", weights_only=True)

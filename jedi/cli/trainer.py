@@ -9,14 +9,9 @@ import lightning as L
 
 from jedi.models.diamond_state import agent_state_dict, is_diamond_agent
 from jedi.models.dynamics import PixelDiffusion
-from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
+from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
 from jedi.training.collector import find_collector
 from jedi.training.evaluation import run_evaluation
-
-
-def resolve_checkpoint(ckpt_path: str, run_dir: Path) -> Path:
-    """`last` -> `<run>/checkpoints/last.ckpt`; any other value is a path."""
-    return run_dir / "checkpoints" / "last.ckpt" if ckpt_path == "last" else Path(ckpt_path)
 
 
 def model_weights(model: L.LightningModule, checkpoint: dict[str, Any], path: Path) -> dict[str, Any]:
@@ -60,8 +55,9 @@ class JediTrainer(L.Trainer):
         """Run `episodes` test episodes (the Atari100k protocol) with the checkpoint's policy; write scores.json and GIFs.
 
         Args:
-            ckpt_path: checkpoint to evaluate (`last`: the run's `checkpoints/last.ckpt`); a DIAMOND agent's state dict
-                (`agent_versions/agent_epoch_*.pt` of DIAMOND's code) is evaluated with the pixel_diffusion plugin.
+            ckpt_path: checkpoint to evaluate: a name in the run's `checkpoints/` (`last`, `epoch0009`) or a path;
+                a DIAMOND agent's state dict (`agent_versions/agent_epoch_*.pt` of DIAMOND's code) is evaluated with
+                the pixel_diffusion plugin.
             episodes: number of test episodes (the paper: 100).
             num_envs: environments run in parallel, the policy batched over them.
             record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
@@ -71,7 +67,7 @@ class JediTrainer(L.Trainer):
                 with `weights_only=True`.
         """
         run_dir = Path(self.default_root_dir)
-        path = resolve_checkpoint(ckpt_path, run_dir)
+        path = checkpoint_path(run_dir, ckpt_path)
         checkpoint = load_checkpoint_file(path)
         weights = model_weights(model, checkpoint, path)
         try:

@@ -11,6 +11,15 @@ import torch
 from lightning.pytorch.plugins import TorchCheckpointIO
 
 
+def checkpoint_path(run_dir: Path, ckpt: str) -> Path:
+    """A run's checkpoint by name (`last`, `epoch0009`, `.ckpt` optional) in `<run>/checkpoints/`; a value with a
+    directory part, or a file that exists, is a path as given."""
+    given = Path(ckpt)
+    if len(given.parts) > 1 or given.is_file():
+        return given
+    return Path(run_dir) / "checkpoints" / f"{ckpt.removesuffix('.ckpt')}.ckpt"
+
+
 class CheckpointError(RuntimeError):
     """A checkpoint that is missing or cannot be read; the message names the file."""
 
