@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 70                  # ~42 min on a 2-core CPU (docs/catch.md)
+  max_epochs: 25                  # ~58 min on a 2-core Intel Xeon @ 2.0 GHz (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
@@ -13,7 +13,7 @@ data:
   env: {size: 32}                 # Catch's 10x5 board drawn at 32x32 (4x cheaper to encode than 64x64)
   frame_shape: [32, 32, 3]
   phases:
-    world_model: {batch_size: 16, segment_length: 6, steps_per_epoch: 60, first_epoch_steps: 1500}
+    world_model: {batch_size: 16, segment_length: 6, steps_per_epoch: 180, first_epoch_steps: 1500}  # DIAMOND: 400
     reward_end: {batch_size: 16, segment_length: 10, steps_per_epoch: 30, first_epoch_steps: 800, beyond_end: true}
     actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 40, first_epoch_steps: 200}
 model:
@@ -35,7 +35,7 @@ model:
     entropy_weight: 0.01
     optim: {lr: 1.0e-3, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
-  budget: 7400                    # 500 random steps, then 100 per epoch
+  budget: 2900                    # 500 random steps, then 100 per epoch
   steps_per_epoch: 100
   first_epoch_min_steps: 500
   first_epoch_max_steps: 500

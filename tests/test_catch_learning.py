@@ -1,4 +1,4 @@
-"""JEDI learns Catch (slow: ~31 minutes on 2 CPU cores): a shortened configs/catch.yaml run, as a user runs it."""
+"""JEDI learns Catch (slow: ~58 minutes on 2 CPU cores): configs/catch.yaml as committed, seed 1, as a user runs it."""
 
 from __future__ import annotations
 
@@ -8,19 +8,23 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs" / "catch.yaml"
+BAR = 0.8  # docs/catch.md: the committed config's seeds evaluate to at least this (100 test episodes)
+
 
 @pytest.mark.slow
-def test_jedi_learns_catch_in_50_epochs(tmp_path):
+def test_the_committed_catch_config_learns_catch_on_seed_1(tmp_path):
     run = tmp_path / "catch"
     done = subprocess.run(
-        [sys.executable, "-m", "jedi", "fit", "--config", str(ROOT / "configs" / "catch.yaml"), "--seed_everything", "1",
-         "--trainer.max_epochs", "50", "--collector.budget", "5400", "--trainer.default_root_dir", str(run)],
-        cwd=ROOT, capture_output=True, text=True, timeout=3000)
+        [sys.executable, "-m", "jedi", "fit", "--config", str(CONFIG), "--seed_everything", "1",
+         "--trainer.default_root_dir", str(run)],
+        cwd=ROOT, capture_output=True, text=True, timeout=7200)
     assert done.returncode == 0, done.stderr[-3000:]
     scores = json.loads((run / "scores.json").read_text())
-    assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == 5400
-    # random play scores about -0.6 (one catch in five); 0.0 is one catch in two. Seed 1's 70-epoch run evaluated
-    # to 0.64 at its epoch-50 checkpoint, the run this test makes (docs/catch.md)
-    assert scores["mean_return"] >= 0.0
+    config = yaml.safe_load(CONFIG.read_text())
+    assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == config["collector"]["budget"]
+    # random play scores about -0.6 (one catch in five); 0.8 is nine catches in ten
+    assert scores["mean_return"] >= BAR

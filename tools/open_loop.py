@@ -10,9 +10,9 @@ a schedule `N:SIGMA_MIN` is N sampler calls on the Karras levels from sigma_max 
 per schedule: the imagined latents' mean squared error against the encoded real frames, as a fraction of the
 real latents' variance, at each imagined step; and R's accuracy on the segment's non-zero real rewards, from the
 imagined latents and (for reference) from the encoded real ones; `--json` adds the same split by the reward's
-sign, R's termination accuracy and its predicted return against the true one. It is `jedi.diagnostics.open_loop_report`, which `jedi fit` logs every epoch
-as `diagnostics/*` (docs/diagnostics.md). Loads `checkpoints/<--ckpt>.ckpt` (weights_only; default `last`) and
-the replay as it stood at that checkpoint.
+sign, R's termination accuracy and its predicted return against the true one. It is
+`jedi.diagnostics.open_loop_report`, which `jedi fit` logs every epoch as `diagnostics/*` (docs/diagnostics.md).
+Loads `checkpoints/<--ckpt>.ckpt` (weights_only; default `last`) and the replay as it stood at that checkpoint.
 """
 
 from __future__ import annotations
