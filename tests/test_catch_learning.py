@@ -1,8 +1,12 @@
-"""JEDI learns Catch (slow: ~58 minutes on 2 CPU cores): configs/catch.yaml as committed, seed 1, as a user runs it."""
+"""JEDI learns Catch (slow: ~58 minutes on 2 CPU cores): configs/catch.yaml as committed, as a user runs it.
+
+The seed is 1 unless JEDI_CATCH_SEED names another (docs/catch.md: every seed tried clears the bar).
+"""
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,14 +16,15 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "catch.yaml"
+SEED = os.environ.get("JEDI_CATCH_SEED", "1")
 BAR = 0.8  # docs/catch.md: the committed config's seeds evaluate to at least this (100 test episodes)
 
 
 @pytest.mark.slow
-def test_the_committed_catch_config_learns_catch_on_seed_1(tmp_path):
+def test_the_committed_catch_config_learns_catch(tmp_path):
     run = tmp_path / "catch"
     done = subprocess.run(
-        [sys.executable, "-m", "jedi", "fit", "--config", str(CONFIG), "--seed_everything", "1",
+        [sys.executable, "-m", "jedi", "fit", "--config", str(CONFIG), "--seed_everything", SEED,
          "--trainer.default_root_dir", str(run)],
         cwd=ROOT, capture_output=True, text=True, timeout=7200)
     assert done.returncode == 0, done.stderr[-3000:]
