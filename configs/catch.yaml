@@ -6,7 +6,6 @@ trainer:
   accelerator: auto
   devices: 1
   default_root_dir: null
-  enable_progress_bar: false
   log_every_n_steps: 10
 data:
   game: Catch
@@ -44,3 +43,5 @@ collector:
 evaluation:
   episodes: 100
   num_envs: 10
+  every_n_epochs: 5               # 20 test episodes every 5 epochs: the learning curve in evaluations.csv
+  episodes_during_training: 20

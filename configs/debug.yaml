@@ -7,7 +7,6 @@ trainer:
   accelerator: auto
   devices: 1
   default_root_dir: runs/debug
-  enable_progress_bar: false
   log_every_n_steps: 1
 data:
   game: Breakout

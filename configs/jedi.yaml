@@ -8,7 +8,6 @@ trainer:
   accelerator: auto               # CUDA when present, else CPU
   devices: 1
   default_root_dir: null          # null: runs/<game>-seed<seed>
-  enable_progress_bar: false      # the `progress` line below reports each epoch
   log_every_n_steps: 50
 data:
   game: Breakout                  # any of the 26 Atari100k games (or Catch)

@@ -146,7 +146,7 @@ def test_help_describes_the_projects_keys(capsys):
         ("--model.method METHOD", "the name of the run in scores.json"),
         ("--diagnostics.segments SEGMENTS", "real replay segments imagined open loop per measurement"),
         ("--evaluation.episodes EPISODES", "test episodes at the end of the fit"),
-        ("--progress.every_n_epochs EVERY_N_EPOCHS", "print the line at the end of every this-many epochs"),
+        ("--progress.every_n_epochs EVERY_N_EPOCHS", "print the summary line at the end of every this-many epochs"),
     ]:
         assert f"{key} {help_text}" in text, key
 

@@ -52,7 +52,7 @@ def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
         columns = set(next(csv.reader(f)))
     for column in ("dynamics/loss", "reward_end/loss", "actor_critic/loss", "actor_critic/entropy",
                    "actor_critic/imagined_reward", "env/return", "env/steps", "env/collect_s", "time/epoch_s",
-                   "lr/dynamics", "lr/reward_end", "lr/actor_critic", "eval/mean_return"):
+                   "lr/dynamics", "lr/reward_end", "lr/actor_critic", "eval/final_return_mean"):
         assert column in columns, column
     scores = json.loads((run / "scores.json").read_text())
     assert scores["method"] == "JEDI" and scores["game"] == "Breakout" and len(scores["episode_returns"]) == 2

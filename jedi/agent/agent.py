@@ -101,8 +101,11 @@ class Agent(L.LightningModule):
         batch = self.trainer.datamodule.sample("actor_critic", n)
         return {key: batch[key].to(self.device) for key in ("obs", "action", "mask_obs")}
 
-    def training_step(self, batch: dict[str, Any], batch_idx: int) -> None:
-        """One update of the batch's component: backward, clip, step, warm-up schedule; logs kept for the epoch."""
+    def training_step(self, batch: dict[str, Any], batch_idx: int) -> dict[str, torch.Tensor]:
+        """One update of the batch's component: backward, clip, step, warm-up schedule; logs kept for the epoch.
+
+        Returns the update's loss, detached (the progress display shows it).
+        """
         phase = batch["phase"]
         index = PHASES.index(phase)
         optimizer, scheduler = self.optimizers()[index], self.lr_schedulers()[index]
@@ -114,6 +117,7 @@ class Agent(L.LightningModule):
         scheduler.step()
         for key, value in logs.items():
             self._logs[f"{phase}/{key}"].append(value)
+        return {"loss": loss.detach()}
 
     def on_train_batch_end(self, outputs: Any, batch: dict[str, Any], batch_idx: int) -> None:
         """After the epoch's last update, log the epoch (before the callbacks' epoch-end hooks read the metrics)."""

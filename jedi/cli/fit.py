@@ -28,8 +28,8 @@ from jedi.run.configs import ConfigNotFoundError, resolve_config
 from jedi.run.lock import RunLockedError, lock_run
 from jedi.training.collector import EnvCollector
 from jedi.training.diagnostics import WorldModelDiagnostics
-from jedi.training.evaluation import FinalEvaluation
-from jedi.training.progress import ProgressLine
+from jedi.training.evaluation import Evaluation
+from jedi.training.progress import Progress
 
 CONFIG_FILE = "config.yaml"
 CONFIG_FLAGS = ("--config", "-c")
@@ -72,9 +72,9 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         parser.add_lightning_class_args(EnvCollector, "collector")
         parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
         parser.add_lightning_class_args(ModelCheckpoint, "periodic_checkpoint")
-        parser.add_lightning_class_args(ProgressLine, "progress")
+        parser.add_lightning_class_args(Progress, "progress")
         parser.add_lightning_class_args(WorldModelDiagnostics, "diagnostics")
-        parser.add_lightning_class_args(FinalEvaluation, "evaluation")
+        parser.add_lightning_class_args(Evaluation, "evaluation")
         parser.set_defaults({
             # last.ckpt every epoch: the newest checkpoint (no monitor) kept under one name, which `--ckpt_path last` finds
             "checkpoint.filename": "last", "checkpoint.save_top_k": 1, "checkpoint.every_n_epochs": 1,

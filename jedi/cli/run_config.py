@@ -30,7 +30,8 @@ def run_dir(cfg: Namespace) -> Path:
 def resolve_run_config(cfg: Namespace) -> None:
     """Fill in, where the config leaves them unset, what the run uses: its directory, checkpoints/ and replay/ in it,
     TensorBoard and CSV loggers in it, atomic checkpoint files; and dataloaders reloaded every epoch (each epoch
-    samples from the data collected at its start).
+    samples from the data collected at its start). `trainer.enable_progress_bar: false` turns the progress display
+    inside epochs off (`progress.bar: off`); Lightning's switch stays on for the `progress` callback's summary lines.
     """
     root = run_dir(cfg)
     trainer = cfg.trainer
@@ -40,6 +41,9 @@ def resolve_run_config(cfg: Namespace) -> None:
         if unset:
             cfg[key] = value
     trainer.reload_dataloaders_every_n_epochs = 1
+    if trainer.enable_progress_bar is False and "progress" in cfg:
+        cfg.progress.bar = "off"
+    trainer.enable_progress_bar = True
 
 
 def derived_values(root: Path) -> dict[str, Any]:

@@ -1,7 +1,10 @@
-"""A run's `scores.json`: its name, its content (the final test episodes' returns) and its atomic write."""
+"""A run's score files: `scores.json` (the final test episodes' returns), `evaluations.csv` (the evaluations during
+training), their content and their atomic writes."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 from collections.abc import Sequence
@@ -11,6 +14,8 @@ from typing import Any
 import numpy as np
 
 SCORES_FILE = "scores.json"
+EVALUATIONS_FILE = "evaluations.csv"
+EVALUATION_COLUMNS = ("method", "game", "seed", "epoch", "env_steps", "train_s", "episodes", "return_mean", "return_std")
 
 
 def scores_record(method: str, game: str, seed: int, env_steps: int, returns: Sequence[float],
@@ -20,9 +25,23 @@ def scores_record(method: str, game: str, seed: int, env_steps: int, returns: Se
             "episode_lengths": list(lengths), "mean_return": float(np.mean(returns))}
 
 
-def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    """Write JSON to `path` through a temporary file and a rename (never a half-written file)."""
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write `text` to `path` through a temporary file and a rename (never a half-written file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    tmp.write_text(text)
     os.replace(tmp, path)
+
+
+def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
+    """Write JSON to `path` atomically."""
+    write_text_atomic(path, json.dumps(data, indent=1) + "\n")
+
+
+def write_evaluations(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """Write the evaluations during training (one row per evaluation, `EVALUATION_COLUMNS`) atomically."""
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=EVALUATION_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text_atomic(path, out.getvalue())

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from jedi.games import UnknownGameError
 from jedi.scoring.bootstrap import DEFAULT_CONFIDENCE, DEFAULT_REPS
+from jedi.scoring.curves import read_curves
 from jedi.scoring.features import feature_means
 from jedi.scoring.improvement import probability_of_improvement
 from jedi.scoring.io import ScoreFileError, group_runs, load_baselines, read_run_dirs, read_score_file
@@ -49,7 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     out = p.add_argument_group("outputs")
     out.add_argument("--json", type=Path, metavar="FILE", help="write every aggregate as JSON")
     out.add_argument("--markdown", type=Path, metavar="FILE", help="write the tables as Markdown")
-    out.add_argument("--plots", type=Path, metavar="DIR", help="write the paper's figures as PNGs")
+    out.add_argument("--plots", type=Path, metavar="DIR", help="write the paper's figures as PNGs (with --runs, also the "
+                     "learning curves from the runs' evaluations.csv)")
     out.add_argument("--quiet", action="store_true", help="no terminal tables")
     return p
 
@@ -110,10 +112,22 @@ def _improvements(methods: list[MethodScores], reference: str, args: argparse.Na
     return improvement_table(reference, results, args.confidence)
 
 
+def write_learning_curves(args: argparse.Namespace) -> list[Path]:
+    """The learning-curve figures of the `--runs` that have an evaluations.csv, into `--plots` (drawn before the
+    scoring, so that runs of a few games, or of Catch, get their curves too)."""
+    curves = read_curves(args.runs)
+    if not curves:
+        return []
+    from jedi.scoring.curve_plots import write_curve_plots
+
+    return write_curve_plots(curves, args.plots, reps=args.reps, seed=args.seed, confidence=args.confidence)
+
+
 def run(args: argparse.Namespace) -> None:
     """Load, score and write everything `args` asks for."""
     if args.reps < 1 or not 0 < args.confidence < 1:
         raise ReportError("--reps must be >= 1 and --confidence in (0, 1)")
+    curve_plots = write_learning_curves(args) if args.plots else []
     methods = collect_methods(args)
     split = derive_split(args.threshold)
     if not split.agent_optimal or not split.human_optimal:
@@ -137,7 +151,8 @@ def run(args: argparse.Namespace) -> None:
     if args.plots:
         from jedi.scoring.plots import write_plots
 
-        for path in write_plots(methods, split, summary, args.plots, reps=args.reps, seed=args.seed, confidence=args.confidence):
+        paths = write_plots(methods, split, summary, args.plots, reps=args.reps, seed=args.seed, confidence=args.confidence)
+        for path in curve_plots + paths:
             print(f"wrote {path}", file=sys.stderr)
 
 

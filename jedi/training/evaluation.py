@@ -1,35 +1,92 @@
-"""The final test protocol of a run (docs/environments.md): N test episodes, the run's `scores.json`, GIFs.
+"""Evaluating the policy: a few test episodes every few epochs during training, and the final test protocol
+(docs/environments.md: N test episodes, the run's `scores.json`, GIFs).
 
-`FinalEvaluation` runs it at the end of a completed fit; `jedi evaluate` runs it on a checkpoint.
+`Evaluation` does both during `jedi fit`; `jedi evaluate` runs the final protocol on a checkpoint.
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
 import lightning as L
+import numpy as np
 
 from jedi.envs.episodes import EpisodeResult, run_episodes
-from jedi.run.scores import SCORES_FILE, scores_record, write_json_atomic
+from jedi.run.scores import EVALUATIONS_FILE, SCORES_FILE, scores_record, write_evaluations, write_json_atomic
 from jedi.training.collector import find_collector
 
 
-class FinalEvaluation(L.Callback):
-    """Runs `episodes` test episodes with the trained policy (epsilon 0) when training reached max_epochs.
+class Evaluation(L.Callback):
+    """Test episodes with the policy (epsilon 0): `episodes_during_training` every `every_n_epochs` epochs, logged
+    as `eval/return_mean` and `eval/return_std` against env steps and kept in `<run>/evaluations.csv`; and
+    `episodes` when training reached max_epochs, written to `<run>/scores.json`.
 
     Args:
         episodes: test episodes at the end of the fit (the paper: 100; 0: none).
         num_envs: environments run in parallel, the policy batched over them.
-        record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
+        record: save the first `record` final test episodes as animated GIFs in `<run>/episodes/`.
         seed: test episode k is reset with seed `seed + k`; the policy's sampling is seeded with it too.
+        every_n_epochs: evaluate during training after every this-many epochs (DIAMOND: 10; 0: never).
+        episodes_during_training: test episodes of each evaluation during training (DIAMOND: 4).
     """
 
-    def __init__(self, episodes: int = 100, num_envs: int = 8, record: int = 0, seed: int = 0) -> None:
+    def __init__(self, episodes: int = 100, num_envs: int = 8, record: int = 0, seed: int = 0,
+                 every_n_epochs: int = 10, episodes_during_training: int = 4) -> None:
         self.episodes = episodes
         self.num_envs = num_envs
         self.record = record
         self.seed = seed
+        self.every_n_epochs = every_n_epochs
+        self.episodes_during_training = episodes_during_training
+        self.rows: list[dict[str, Any]] = []  # evaluations.csv, restored with the checkpoint
+        self.train_s = 0.0  # the run's wall-clock seconds up to the current epoch's end, resumed runs included
+        self._clock = 0.0
+
+    def state_dict(self) -> dict[str, Any]:
+        """The evaluations so far and the run's wall-clock time."""
+        return {"rows": [dict(row) for row in self.rows], "train_s": self.train_s}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from a checkpoint's evaluations (later ones, of a run resumed from an earlier epoch, are dropped)."""
+        self.rows = [dict(row) for row in state["rows"]]
+        self.train_s = float(state["train_s"])
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        """Start the wall clock; rewrite evaluations.csv as of the checkpoint the fit starts from."""
+        self._clock = time.perf_counter()
+        if trainer.is_global_zero and (self.rows or self._file(trainer).exists()):
+            write_evaluations(self._file(trainer), self.rows)
+
+    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        """Every `every_n_epochs` epochs, run `episodes_during_training` test episodes and log their returns."""
+        now = time.perf_counter()
+        self.train_s += now - self._clock
+        self._clock = now
+        epoch = trainer.current_epoch + 1
+        if self.every_n_epochs < 1 or self.episodes_during_training < 1 or epoch % self.every_n_epochs:
+            return
+        dm = trainer.datamodule
+        collector = find_collector(trainer)
+        env_steps = collector.env_steps if collector else trainer.global_step
+        was_training = pl_module.training
+        pl_module.eval()
+        try:
+            results = run_episodes(pl_module.evaluation_policy(self.seed), dm.game, episodes=self.episodes_during_training,
+                                   num_envs=min(self.num_envs, self.episodes_during_training), seed=self.seed, **dm.env)
+        finally:
+            pl_module.train(was_training)
+        returns = np.array([r.ret for r in results], dtype=np.float64)  # (episodes,)
+        row = {"method": pl_module.method, "game": dm.game, "seed": dm.seed, "epoch": epoch, "env_steps": env_steps,
+               "train_s": round(self.train_s, 3), "episodes": len(returns), "return_mean": float(returns.mean()),
+               "return_std": float(returns.std())}
+        self.rows.append(row)
+        if trainer.is_global_zero:
+            write_evaluations(self._file(trainer), self.rows)
+        for logger in trainer.loggers:  # step = env steps: the learning curve's x axis
+            logger.log_metrics({"eval/return_mean": row["return_mean"], "eval/return_std": row["return_std"],
+                                "eval/train_s": row["train_s"]}, step=env_steps)
 
     def on_fit_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         """Evaluate and write `<run>/scores.json` (skipped for an interrupted fit or episodes=0)."""
@@ -37,12 +94,18 @@ class FinalEvaluation(L.Callback):
             return
         collector = find_collector(trainer)
         dm = trainer.datamodule
-        data = run_evaluation(pl_module, game=dm.game, env_kwargs=dm.env, run_seed=dm.seed,
-                              env_steps=collector.env_steps if collector else 0, run_dir=Path(trainer.default_root_dir),
-                              episodes=self.episodes, num_envs=self.num_envs, record=self.record, seed=self.seed)
+        env_steps = collector.env_steps if collector else 0
+        data = run_evaluation(pl_module, game=dm.game, env_kwargs=dm.env, run_seed=dm.seed, env_steps=env_steps,
+                              run_dir=Path(trainer.default_root_dir), episodes=self.episodes, num_envs=self.num_envs,
+                              record=self.record, seed=self.seed)
         for logger in trainer.loggers:
-            logger.log_metrics({"eval/mean_return": data["mean_return"]}, step=trainer.global_step)
+            logger.log_metrics({"eval/final_return_mean": data["mean_return"]}, step=env_steps)
             logger.save()
+
+    @staticmethod
+    def _file(trainer: L.Trainer) -> Path:
+        """`<run>/evaluations.csv`."""
+        return Path(trainer.default_root_dir) / EVALUATIONS_FILE
 
 
 def run_evaluation(agent: Any, *, game: str, env_kwargs: dict[str, Any], run_seed: int, env_steps: int, run_dir: Path,

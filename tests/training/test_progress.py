@@ -1,11 +1,11 @@
-"""The per-epoch progress line's durations."""
+"""The progress display: durations, the ETA projection and the update lines."""
 
 from types import SimpleNamespace
 
 import pytest
 
 from jedi.datamodules.online import Phase
-from jedi.training.progress import ProgressLine, format_duration, projected_epoch_s
+from jedi.training.progress import Progress, format_duration, projected_epoch_s
 
 
 @pytest.mark.parametrize(("seconds", "text"), [(0.4, "0s"), (59.6, "1m00s"), (61, "1m01s"), (3599, "59m59s"),
@@ -24,7 +24,7 @@ def test_later_epochs_are_projected_from_the_first_epochs_update_times():
 
 def test_the_first_progress_line_projects_the_eta_per_phase():
     # a stand-in Trainer: per_epoch_s reads only the current epoch and the datamodule's phases
-    progress = ProgressLine()
+    progress = Progress()
     progress._durations = [17.0]
     progress._update_s |= {"dynamics": 10.0, "actor_critic": 6.0}
     progress._updates |= {"dynamics": 100, "actor_critic": 20}
