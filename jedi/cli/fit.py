@@ -17,7 +17,7 @@ from jedi.cli.lightning_private import CheckpointHparamsErrors
 from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
 from jedi.cli.print_config import print_config, split_print_config
 from jedi.cli.quiet import quiet_lightning
-from jedi.cli.run_config import portable, resolve_run_config, seed_value
+from jedi.cli.run_config import WandbOptions, portable, resolve_run_config, seed_value
 from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.phases import PhaseError
@@ -75,6 +75,7 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         parser.add_lightning_class_args(Progress, "progress")
         parser.add_lightning_class_args(WorldModelDiagnostics, "diagnostics")
         parser.add_lightning_class_args(Evaluation, "evaluation")
+        parser.add_class_arguments(WandbOptions, "wandb")
         parser.set_defaults({
             # last.ckpt every epoch: the newest checkpoint (no monitor) kept under one name, which `--ckpt_path last` finds
             "checkpoint.filename": "last", "checkpoint.save_top_k": 1, "checkpoint.every_n_epochs": 1,

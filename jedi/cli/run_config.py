@@ -2,14 +2,34 @@
 
 from __future__ import annotations
 
+import importlib.util
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from jsonargparse import Namespace
 
+from jedi.cli.parse_errors import ConfigError
+
 TENSORBOARD = "lightning.pytorch.loggers.TensorBoardLogger"
 CSV = "lightning.pytorch.loggers.CSVLogger"
+WANDB = "lightning.pytorch.loggers.WandbLogger"
 CHECKPOINT_IO = "jedi.run.checkpoints.AtomicCheckpointIO"
+
+
+@dataclass
+class WandbOptions:
+    """Weights & Biases logging beside TensorBoard and CSV (the `wandb` extra: `pip install "jedi-mbrl[wandb]"`).
+
+    Args:
+        enabled: also log to W&B; its files go to `<run>/wandb/`.
+        project: the W&B project the run belongs to.
+        offline: keep the run on disk only (`wandb sync <run>/wandb/offline-run-*` uploads it later); false: online.
+    """
+
+    enabled: bool = False
+    project: str = "jedi-mbrl"
+    offline: bool = True
 
 
 def seed_value(seed: Any) -> int:
@@ -36,7 +56,10 @@ def resolve_run_config(cfg: Namespace) -> None:
     root = run_dir(cfg)
     trainer = cfg.trainer
     trainer.default_root_dir = str(root)
-    for key, value in derived_values(root).items():
+    wandb = cfg.get("wandb")
+    if wandb is not None and wandb.enabled and importlib.util.find_spec("wandb") is None:
+        raise ConfigError("wandb.enabled: the wandb package is not installed (pip install \"jedi-mbrl[wandb]\")")
+    for key, value in derived_values(root, wandb).items():
         unset = cfg[key] in (None, True) if key == "trainer.logger" else not cfg[key]  # logger: true means the default
         if unset:
             cfg[key] = value
@@ -46,12 +69,14 @@ def resolve_run_config(cfg: Namespace) -> None:
     trainer.enable_progress_bar = True
 
 
-def derived_values(root: Path) -> dict[str, Any]:
-    """What `resolve_run_config` fills in for a run in `root`, by dotted key."""
+def derived_values(root: Path, wandb: Namespace | None = None) -> dict[str, Any]:
+    """What `resolve_run_config` fills in for a run in `root`, by dotted key (with `wandb.enabled`, a W&B logger)."""
+    loggers = [class_spec(TENSORBOARD, save_dir=str(root), name="tensorboard", version=""),
+               class_spec(CSV, save_dir=str(root), name="csv", version="")]
+    if wandb is not None and wandb.enabled:
+        loggers.append(class_spec(WANDB, save_dir=str(root), name=root.name, project=wandb.project, offline=wandb.offline))
     return {"checkpoint.dirpath": str(root / "checkpoints"), "periodic_checkpoint.dirpath": str(root / "checkpoints"),
-            "data.replay_dir": str(root / "replay"),
-            "trainer.logger": [class_spec(TENSORBOARD, save_dir=str(root), name="tensorboard", version=""),
-                               class_spec(CSV, save_dir=str(root), name="csv", version="")],
+            "data.replay_dir": str(root / "replay"), "trainer.logger": loggers,
             "trainer.plugins": [class_spec(CHECKPOINT_IO)]}
 
 
@@ -59,7 +84,7 @@ def portable(cfg: Namespace) -> Namespace:
     """A copy of a resolved config without the values derived from its run directory: a run's `config.yaml`, which
     reused with another `trainer.default_root_dir` derives them for that directory instead of writing into this one."""
     out = cfg.clone()
-    for key, value in derived_values(Path(out.trainer.default_root_dir)).items():
+    for key, value in derived_values(Path(out.trainer.default_root_dir), out.get("wandb")).items():
         if out[key] == value:
             out[key] = None
     return out
