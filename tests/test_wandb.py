@@ -24,7 +24,8 @@ def test_a_fit_with_wandb_writes_an_offline_run_inside_the_run_directory_and_kee
     data = log.read_bytes()
     for key in (b"dynamics/loss", b"actor_critic/loss", b"eval/return_mean"):  # metric names are stored as text
         assert key in data, key
-    assert (run / "csv" / "metrics.csv").read_text().splitlines()[0].count("dynamics/loss") == 1
+    header = (run / "csv" / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert {"dynamics/loss", "eval/return_mean"} <= set(header)
     assert list((run / "tensorboard").glob("events.out.tfevents.*"))
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved["wandb"] == {"enabled": True, "project": "jedi-mbrl", "offline": True}
