@@ -35,16 +35,8 @@ from jedi.agent.agent import Agent  # noqa: E402
 from jedi.agent.open_loop import open_loop_report, open_loop_segments  # noqa: E402
 from jedi.agent.world_model import WorldModel  # noqa: E402
 from jedi.cli.fit import set_cpu_threads  # noqa: E402
-from jedi.datamodules.replay import EpisodeReplay  # noqa: E402
+from jedi.datamodules.replay import replay_at_checkpoint  # noqa: E402
 from jedi.run.checkpoints import checkpoint_path  # noqa: E402
-
-
-def replay_of(run: Path, checkpoint: dict[str, Any]) -> EpisodeReplay:
-    """The run's replay as it stood at the checkpoint."""
-    meta = json.loads((run / "replay" / "meta.json").read_text())
-    replay = EpisodeReplay(run / "replay", tuple(meta["frame_shape"]))
-    replay.load_state_dict(checkpoint["OnlineReplayDataModule"]["replay"])
-    return replay
 
 
 def with_schedule(world_model: WorldModel, seg: dict[str, torch.Tensor], num_steps: int, sigma_min: float) -> dict[str, Any]:
@@ -89,7 +81,7 @@ def main() -> int:
     sampler = world_model.dynamics.sampler
     schedules = a.schedules or [(sampler.num_steps, sampler.sigma_min)]
     length = world_model.dynamics.num_conditioning + a.steps
-    seg = open_loop_segments(replay_of(a.run, checkpoint), np.random.default_rng(a.seed), a.segments, length)
+    seg = open_loop_segments(replay_at_checkpoint(a.run, checkpoint), np.random.default_rng(a.seed), a.segments, length)
     if seg is None:
         raise SystemExit(f"open_loop: no episode in {a.run / 'replay'} has {length - 1} steps")
     results = {f"{steps}:{sigma_min:g}": with_schedule(world_model, seg, steps, sigma_min) for steps, sigma_min in schedules}

@@ -12,6 +12,7 @@ COMMANDS = {
     "fit": ("jedi.cli.fit", "train an agent: `jedi fit --config configs/jedi.yaml`; resume with `--ckpt_path last`"),
     "evaluate": ("jedi.cli.fit", "the test protocol on a checkpoint: N episodes, scores.json, --record K GIFs"),
     "ablate": ("jedi.ablate.command", "run a grid of variants x games x seeds (skip finished, resume the rest), then report"),
+    "dream": ("jedi.cli.dream", "the world model's imagination from real contexts: video, per-step numbers (probe decoder)"),
     "report": ("jedi.scoring.report", "score methods on Atari100k: HNS aggregates, AO/HO subsets, Sym-HNS, CIs, plots"),
 }
 

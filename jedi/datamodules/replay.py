@@ -135,3 +135,10 @@ class EpisodeReplay:
         self._starts = self.starts.read(slice(0, n_episodes)) if n_episodes else np.zeros(0, dtype=np.int64)
         self._open = bool(state["open"])
 
+
+def replay_at_checkpoint(run: Path, checkpoint: dict[str, Any]) -> EpisodeReplay:
+    """The replay of the run in `run` as it stood when `checkpoint` was written."""
+    meta = json.loads((Path(run) / "replay" / "meta.json").read_text())
+    replay = EpisodeReplay(Path(run) / "replay", tuple(meta["frame_shape"]))
+    replay.load_state_dict(checkpoint["OnlineReplayDataModule"]["replay"])
+    return replay

@@ -15,7 +15,7 @@ import pytest
 import torch
 
 from jedi.agent.open_loop import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
-from jedi.datamodules.replay import EpisodeReplay
+from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
 from tests.test_fit_command import jedi
 
 TINY_CATCH = Path(__file__).with_name("tiny_catch.yaml")
@@ -169,11 +169,8 @@ def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learn
 def test_open_loop_tool_reads_a_periodic_checkpoint_with_the_replay_it_was_saved_with(tiny_runs):
     """tools/open_loop.py --ckpt: the epoch-1 checkpoint's replay is the one of its epoch, not the grown one on disk."""
     run, _ = tiny_runs
-    sys.path.insert(0, str(ROOT / "tools"))
-    from open_loop import replay_of
-
     def steps(name: str) -> int:
-        return int(replay_of(run, torch.load(run / "checkpoints" / f"{name}.ckpt", weights_only=True)).lengths.sum())
+        return int(replay_at_checkpoint(run, torch.load(run / "checkpoints" / f"{name}.ckpt", weights_only=True)).lengths.sum())
 
     assert steps("epoch0000") < steps("last")
     tool = [sys.executable, str(ROOT / "tools" / "open_loop.py"), str(run), "--segments", "4", "--json"]

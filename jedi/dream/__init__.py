@@ -1,0 +1,1 @@
+"""`jedi dream`: the world model's imagination from real replay contexts, as pictures and numbers."""

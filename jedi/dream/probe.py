@@ -1,0 +1,117 @@
+"""The probe decoder: latent -> frame, trained on a run's replay with E's latents detached, so the agent never changes.
+
+It shows what a JEDI latent holds (E is trained only by denoising and reward gradients, never to reconstruct); the
+frames of a dream are decoded by it, so they picture what the imagined latents hold, not what D drew.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from jedi.datamodules.replay import EpisodeReplay
+from jedi.models.decoder import Decoder
+from jedi.models.dynamics import PixelDiffusion
+from jedi.models.encoder import to_pixels
+from jedi.run.checkpoints import load_checkpoint_file
+from jedi.run.scores import write_json_atomic
+
+
+@dataclass
+class ProbeReport:
+    """How well the probe decodes latents of held-out replay frames (pixels in [-1, 1])."""
+
+    steps: int
+    train_mse: float  # the last 50 updates' mean loss
+    held_out_mse: float  # on frames of episodes the probe never saw
+    mean_frame_mse: float  # predicting the training frames' mean frame for every held-out frame: the bar to beat
+    held_out_frames: int
+
+
+def frames_to_uint8(pixels: torch.Tensor) -> torch.Tensor:
+    """Pixels in [-1, 1] (..., 3, H, W) -> uint8 frames (..., H, W, 3)."""
+    return pixels.clamp(-1, 1).add(1).mul(127.5).round().to(torch.uint8).movedim(-3, -1)
+
+
+def split_episodes(replay: EpisodeReplay, held_out: float) -> tuple[np.ndarray, np.ndarray]:
+    """(training episodes, held-out episodes): the last `held_out` fraction of the replay's episodes held out (>= 1)."""
+    k = len(replay.lengths)
+    if k < 2:
+        raise ValueError("the probe decoder needs a replay of at least 2 episodes (one is held out)")
+    cut = min(k - 1, max(1, int(round(k * (1 - held_out)))))
+    return np.arange(cut), np.arange(cut, k)
+
+
+def episode_frames(replay: EpisodeReplay, episodes: np.ndarray) -> torch.Tensor:
+    """Every frame of the given episodes, uint8 (N, 3, H, W)."""
+    frames = np.concatenate([replay.episode(int(k))["obs"] for k in episodes])  # (N, H, W, 3)
+    return torch.as_tensor(frames).permute(0, 3, 1, 2).contiguous()
+
+
+class Probe(nn.Module):
+    """States -> frames: a Decoder mirroring E for a latent plugin; the identity for a pixel plugin (its states are frames)."""
+
+    def __init__(self, dynamics: Any) -> None:
+        super().__init__()
+        self.pixels = isinstance(dynamics, PixelDiffusion)
+        self.decoder = None if self.pixels else Decoder(tuple(dynamics.encoder_channels), tuple(dynamics.encoder_downsample))
+
+    def forward(self, states: torch.Tensor) -> torch.Tensor:
+        """States (B, *S) -> pixels (B, 3, H, W) in [-1, 1]."""
+        return states if self.pixels else self.decoder(states)
+
+
+def train_probe(world_model: Any, replay: EpisodeReplay, steps: int = 1500, batch_size: int = 64, lr: float = 1e-3,
+                held_out: float = 0.1, seed: int = 0) -> tuple[Probe, ProbeReport | None]:
+    """A probe trained `steps` Adam updates on E's detached latents of the replay's training episodes, and its report."""
+    probe = Probe(world_model.dynamics)
+    if probe.pixels:  # nothing to train
+        return probe, None
+    device = next(world_model.parameters()).device
+    probe.to(device)
+    train, test = split_episodes(replay, held_out)
+    frames, held = episode_frames(replay, train), episode_frames(replay, test)  # (N, 3, H, W), (M, 3, H, W)
+    generator = torch.Generator().manual_seed(seed)
+    optimizer = torch.optim.Adam(probe.parameters(), lr=lr)
+    losses = []
+    for _ in range(steps):
+        idx = torch.randint(0, len(frames), (batch_size,), generator=generator)  # (B,)
+        batch = frames[idx].to(device)  # (B, 3, H, W)
+        with torch.no_grad():
+            z = world_model.encode(batch[:, None])[:, 0]  # (B, *S), no gradient into E
+        loss = nn.functional.mse_loss(probe(z), to_pixels(batch))
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+    with torch.no_grad():
+        target = to_pixels(held.to(device))  # (M, 3, H, W)
+        decoded = torch.cat([probe(world_model.encode(chunk[:, None])[:, 0]) for chunk in held.to(device).split(256)])
+        mean_frame = to_pixels(frames.to(device)).mean(0, keepdim=True)  # (1, 3, H, W)
+        report = ProbeReport(steps=steps, train_mse=float(np.mean(losses[-50:])),
+                             held_out_mse=float(nn.functional.mse_loss(decoded, target)),
+                             mean_frame_mse=float(nn.functional.mse_loss(mean_frame.expand_as(target), target)),
+                             held_out_frames=len(held))
+    return probe.eval(), report
+
+
+def save_probe(path: Path, probe: Probe, report: ProbeReport) -> None:
+    """The probe's weights and report, written atomically (`torch.save` to a temporary file, then a rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save({"state_dict": probe.state_dict(), "report": asdict(report)}, tmp)
+    tmp.replace(path)
+    write_json_atomic(path.with_suffix(".json"), asdict(report))
+
+
+def load_probe(path: Path, dynamics: Any) -> tuple[Probe, ProbeReport]:
+    """A probe saved by `save_probe` (weights_only)."""
+    saved = load_checkpoint_file(path)
+    probe = Probe(dynamics)
+    probe.load_state_dict(saved["state_dict"])
+    return probe.eval(), ProbeReport(**saved["report"])
