@@ -40,7 +40,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tensorboard", action="store_true", help="also add the video to the run's TensorBoard")
     p.add_argument("--fps", type=int, default=4, help="video frames per second (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="contexts, policy and sampler seed (default: %(default)s)")
+    p.add_argument("--interactive", action="store_true",
+                   help="play in the world model in a pygame window (the `dream` extra): arrows/space act, Esc quits")
     return p
+
+
+def action_meanings(run_dir: Path) -> list[str]:
+    """The names of the run's game's actions (ALE's), from the game its config.yaml trains on."""
+    import yaml
+
+    from jedi.envs import make_env
+
+    data = yaml.safe_load((run_dir / "config.yaml").read_text())["data"]
+    env = make_env(data["game"], **(data.get("env") or {}))
+    try:
+        return list(env.unwrapped.get_action_meanings())
+    finally:
+        env.close()
 
 
 def action_source(text: str) -> ActionSource:
@@ -97,6 +113,13 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     generator = torch.Generator().manual_seed(args.seed)
     net = agent.actor_critic.net
+    if args.interactive:
+        from jedi.dream.play import WorldModelGame, play
+
+        game = WorldModelGame(agent.world_model, probe, sample_contexts(replay, rng, 1, n, 1), generator)
+        taken = play(game, action_meanings(args.run))
+        print(f"played {len(taken)} imagined steps")
+        return 0
     shown = sample_contexts(replay, rng, args.contexts, n, args.horizon)
     shown_dream = dream(agent.world_model, net, shown, args.horizon, actions, generator)
     measured = sample_contexts(replay, rng, args.metric_contexts, n, args.horizon)

@@ -63,6 +63,10 @@ class CatchEnv(gymnasium.Env):
         grid[self.ball] |= BALL_RGB
         return grid[self._row_of][:, self._column_of]  # (size, size, 3)
 
+    def get_action_meanings(self) -> list[str]:
+        """The actions' names, as ALE names its games' actions."""
+        return ["LEFT", "NOOP", "RIGHT"]
+
     def _info(self) -> dict[str, Any]:
         return {"lives": 1, "frames": self.steps, "life_loss": False}
 

@@ -1,0 +1,166 @@
+"""`jedi dream`: contexts, the rollout, the probe decoder, the numbers and the video, on a real tiny Catch run."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from jedi.agent.agent import Agent
+from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
+from jedi.dream.contexts import sample_contexts
+from jedi.dream.metrics import dream_metrics
+from jedi.dream.probe import Probe, train_probe
+from jedi.dream.rollout import dream
+from jedi.dream.video import CAPTION
+from tests.datamodules.test_replay import fill
+from tests.test_fit_command import jedi
+from tests.training.test_diagnostics import TINY_CATCH
+
+
+@pytest.fixture(scope="module")
+def catch_run(tmp_path_factory) -> Path:
+    """tiny Catch fitted 2 epochs (32x32 frames, 8x8x8 latents)."""
+    run = tmp_path_factory.mktemp("dream") / "run"
+    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(run))
+    return run
+
+
+@pytest.fixture(scope="module")
+def loaded(catch_run) -> tuple[Agent, EpisodeReplay]:
+    checkpoint = torch.load(catch_run / "checkpoints" / "last.ckpt", weights_only=True)
+    agent = Agent.load_from_checkpoint(catch_run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
+    return agent.eval(), replay_at_checkpoint(catch_run, checkpoint)
+
+
+def test_contexts_are_real_frames_and_the_real_continuation_that_followed_them(tmp_path):
+    replay = EpisodeReplay(tmp_path)
+    fill(replay, [3, 9])  # frame(e, t): channel 0 is the episode + 1, channel 1 the time; action t % 3, reward t
+    contexts = sample_contexts(replay, np.random.default_rng(0), count=20, n=4, horizon=5)
+    for i in range(20):
+        episode = int(contexts.obs[i, 0, 0, 0, 0]) - 1
+        start = int(contexts.obs[i, 0, 1, 0, 0])
+        steps = (3, 9)[episode]
+        assert contexts.obs[i, :, 1, 0, 0].tolist() == list(range(start, start + 4))
+        assert contexts.action[i].tolist() == [t % 3 for t in range(start, start + 3)]
+        m = int(contexts.real_length[i])
+        assert m == min(5, steps - (start + 3))
+        assert contexts.real_obs[i, :m, 1, 0, 0].tolist() == list(range(start + 4, start + 4 + m))
+        assert contexts.real_reward[i, :m].tolist() == [float(t) for t in range(start + 3, start + 3 + m)]
+        assert not contexts.real_obs[i, m:].any() and not contexts.valid[i, m:].any()
+    assert {int(c) - 1 for c in contexts.obs[:, 0, 0, 0, 0]} == {0, 1}  # the 3-step episode has 4 frames: usable
+
+
+def test_imagined_states_differ_when_the_actions_differ_and_not_when_they_are_the_same(loaded):
+    agent, replay = loaded
+    # two epochs leave D's zero-initialised layers near zero, so its output hardly depends on the actions yet:
+    # a copy with every weight drawn at random is a D that reads its inputs
+    agent = copy.deepcopy(agent)
+    generator = torch.Generator().manual_seed(5)
+    for p in agent.world_model.dynamics.parameters():
+        p.data = torch.randn(p.shape, generator=generator) * 0.2
+    contexts = sample_contexts(replay, np.random.default_rng(1), count=3, n=4, horizon=4)
+
+    def states(actions: list[int]) -> torch.Tensor:
+        return dream(agent.world_model, agent.actor_critic.net, contexts, 4, actions, torch.Generator().manual_seed(0)).z
+
+    left, left_again, right = states([0]), states([0]), states([2])
+    assert left.shape == (3, 4, *agent.world_model.dynamics.state_shape)
+    assert torch.equal(left, left_again)
+    assert (left - right).abs().mean() > 0.01 * left.abs().mean()  # 1% of the states' size, per step on average
+
+
+def test_real_actions_are_the_replays_while_the_episode_lasts(loaded):
+    agent, replay = loaded
+    contexts = sample_contexts(replay, np.random.default_rng(2), count=8, n=4, horizon=6)
+    out = dream(agent.world_model, agent.actor_critic.net, contexts, 6, "real", torch.Generator().manual_seed(0))
+    valid = contexts.valid
+    assert torch.equal(out.action[valid], contexts.real_action[valid])
+    assert out.end.shape == (8, 6) and ((out.end >= 0) & (out.end <= 1)).all()
+    assert torch.allclose(out.reward_p.sum(-1), torch.ones(8, 6))
+
+
+def test_the_probe_decodes_held_out_frames_better_than_their_mean_frame_and_leaves_the_agent_unchanged(loaded):
+    agent, replay = loaded
+    before = {k: v.clone() for k, v in agent.state_dict().items()}
+    probe, report = train_probe(agent.world_model, replay, steps=300, seed=0)
+    # the bound: the mean training frame, which knows nothing of the latent, for every held-out frame
+    assert report.held_out_mse < 0.9 * report.mean_frame_mse
+    assert report.held_out_frames > 0
+    after = agent.state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in before)
+    assert not any(p.requires_grad and p.grad is not None for p in agent.parameters())
+
+
+def test_a_perfect_dream_scores_the_probes_own_floor(loaded):
+    agent, replay = loaded
+    contexts = sample_contexts(replay, np.random.default_rng(3), count=6, n=4, horizon=5)
+    out = dream(agent.world_model, agent.actor_critic.net, contexts, 5, "real", torch.Generator().manual_seed(0))
+    out.z = out.real_z.clone()  # an oracle: the imagined states are the encoded real ones
+    metrics = dream_metrics(out, contexts, Probe(agent.world_model.dynamics))
+    reached = [t for t in range(5) if metrics["real_steps"][t]]
+    assert reached and all(metrics["latent_error"][t] == 0 for t in reached)
+    assert all(metrics["psnr"][t] == metrics["probe_psnr"][t] for t in reached)
+    assert all(metrics["latent_error"][t] is None for t in range(5) if t not in reached)
+
+
+def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(catch_run):
+    done = jedi("dream", str(catch_run), "--horizon", "6", "--contexts", "2", "--probe-steps", "50",
+                "--metric-contexts", "8", "--tensorboard")
+    assert "probe decoder: held-out MSE" in done.stdout
+    doc = json.loads((catch_run / "dream" / "dream_last.json").read_text())
+    video = Path(doc["video"])
+    assert video.parent == catch_run / "dream" and video.suffix in (".gif", ".mp4")
+    assert doc["decoded_by_probe"] and len(doc["latent_error"]) == 6 and doc["probe"]["steps"] == 50
+    if video.suffix == ".gif":
+        with Image.open(video) as image:
+            assert image.n_frames == 4 + 6  # the 4 context frames, then the 6 imagined steps
+            # two columns of 32x32 frames at 8x (256 px) and a 4 px gap; a header, then per context a frame + caption
+            assert image.size == (2 * 256 + 4, CAPTION + 2 * (256 + CAPTION))
+    again = jedi("dream", str(catch_run), "--horizon", "2", "--contexts", "1", "--metric-contexts", "2")
+    assert f"probe decoder: {catch_run / 'dream' / 'probe_last.pt'}" in again.stdout  # cached, not retrained
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(catch_run / "tensorboard"), size_guidance={"images": 0})
+    events.Reload()
+    assert "dream/last" in events.Tags()["images"]
+
+
+def test_a_missing_checkpoint_is_a_one_line_error(tmp_path):
+    done = jedi("dream", str(tmp_path), check=False)
+    assert done.returncode == 2
+    (line,) = done.stderr.strip().splitlines()
+    assert line.startswith("jedi dream: error: ") and "last.ckpt" in line
+
+
+def test_held_keys_name_the_ale_action():
+    from jedi.dream.play import action_for
+
+    breakout = ["NOOP", "FIRE", "RIGHT", "LEFT"]
+    assert action_for({"space"}, breakout) == 1 and action_for({"left"}, breakout) == 3
+    assert action_for(set(), breakout) == 0 and action_for({"up", "right"}, breakout) == 0  # no UPRIGHT in Breakout
+    full = ["NOOP", "FIRE", "UP", "RIGHT", "LEFT", "DOWN", "UPRIGHT", "UPLEFT", "DOWNRIGHT", "DOWNLEFT", "UPFIRE",
+            "RIGHTFIRE", "LEFTFIRE", "DOWNFIRE", "UPRIGHTFIRE", "UPLEFTFIRE", "DOWNRIGHTFIRE", "DOWNLEFTFIRE"]
+    assert full[action_for({"up", "right", "space"}, full)] == "UPRIGHTFIRE"
+    assert full[action_for({"down", "left"}, full)] == "DOWNLEFT"
+
+
+def test_interactive_play_takes_the_actions_of_a_scripted_key_sequence_headless(loaded, monkeypatch):
+    pygame = pytest.importorskip("pygame")
+    from jedi.dream.play import WorldModelGame, play
+
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # no display: SDL draws into memory
+    agent, replay = loaded
+    key = pygame.event.Event
+    ticks = iter([[key(pygame.KEYDOWN, key=pygame.K_RIGHT)], [], [key(pygame.KEYUP, key=pygame.K_RIGHT),
+                  key(pygame.KEYDOWN, key=pygame.K_LEFT)], [key(pygame.KEYUP, key=pygame.K_LEFT)],
+                  [key(pygame.KEYDOWN, key=pygame.K_ESCAPE)]])
+    contexts = sample_contexts(replay, np.random.default_rng(4), 1, 4, 1)
+    game = WorldModelGame(agent.world_model, Probe(agent.world_model.dynamics), contexts, torch.Generator().manual_seed(0))
+    taken = play(game, ["LEFT", "NOOP", "RIGHT"], fps=1000, events=lambda: next(ticks))
+    assert taken == [2, 2, 0, 1] and game.steps == 4  # right, still right, left, nothing held: NOOP
