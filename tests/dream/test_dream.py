@@ -117,11 +117,19 @@ def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(ca
     video = Path(doc["video"])
     assert video.parent == catch_run / "dream" and video.suffix in (".gif", ".mp4")
     assert doc["decoded_by_probe"] and len(doc["latent_error"]) == 6 and doc["probe"]["steps"] == 50
+    # two columns of 32x32 frames at 8x (256 px) and a 4 px gap; a header, then per context a frame + caption
+    width, height = 2 * 256 + 4, CAPTION + 2 * (256 + CAPTION)
     if video.suffix == ".gif":
         with Image.open(video) as image:
             assert image.n_frames == 4 + 6  # the 4 context frames, then the 6 imagined steps
-            # two columns of 32x32 frames at 8x (256 px) and a 4 px gap; a header, then per context a frame + caption
-            assert image.size == (2 * 256 + 4, CAPTION + 2 * (256 + CAPTION))
+            assert image.size == (width, height)
+    else:
+        import imageio.v2 as imageio
+
+        with imageio.get_reader(video, format="FFMPEG") as reader:
+            count, first = reader.count_frames(), reader.get_data(0)
+        assert count == 4 + 6
+        assert first.shape == (height + (-height) % 16, width + (-width) % 16, 3)  # padded to H.264's 16
     again = jedi("dream", str(catch_run), "--horizon", "2", "--contexts", "1", "--metric-contexts", "2")
     assert f"probe decoder: {catch_run / 'dream' / 'probe_last.pt'}" in again.stdout  # cached, not retrained
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
