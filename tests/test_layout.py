@@ -11,7 +11,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "jedi"
 # The data path, bottom up: a part may import the parts of the tiers before its own (and the package root's version).
-TIERS = (("games", "run"), ("envs",), ("datamodules",), ("models",), ("agent",), ("training",))
+TIERS = (("games", "run"), ("envs",), ("datamodules",), ("models",), ("agent",), ("training",), ("dream",))
 ALLOWED = {part: {p for earlier in TIERS[:i] for p in earlier} for i, tier in enumerate(TIERS) for part in tier}
 ALLOWED |= {"scoring": {"games", "run"}, "ablate": {"games", "run", "scoring"}}  # numpy-light side branches
 ALLOWED["cli"] = set(ALLOWED)  # the commands: anything but `python -m jedi`

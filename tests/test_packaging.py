@@ -16,10 +16,8 @@ except ModuleNotFoundError:  # Python 3.10
 
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-# Core dependencies that jedi/ never imports but needs at run time.
-RUNTIME_ONLY = {
-    "tensorboard",  # Lightning's TensorBoardLogger, a default logger of `jedi fit`
-}
+# Core dependencies that jedi/ never imports but needs at run time (tensorboard is imported: jedi dream writes to it).
+RUNTIME_ONLY: set[str] = set()
 TOOL_MODULES = {p.stem for p in (ROOT / "tools").glob("*.py")}  # tests and tools import tools/ by name
 DIAMOND_MODULES = {"agent", "data", "envs", "models", "utils"}  # DIAMOND's code, from tools' --diamond-src checkout
 BACKPORTS = {"tomli"}  # tomllib on Python 3.10 (this file), a dev dependency there only
@@ -121,7 +119,8 @@ def test_the_tools_and_tests_imports_are_declared_in_their_extras():
     tools = third_party(ROOT / "tools", own={"jedi"} | TOOL_MODULES | DIAMOND_MODULES)
     assert undeclared(tools[0] | tools[1], CORE | EXTRAS["tools"]) == {}
     tests = third_party(ROOT / "tests", own={"jedi", "tests"} | TOOL_MODULES | BACKPORTS)
-    assert undeclared(tests[0] | tests[1], CORE | EXTRAS["dev"] | EXTRAS["tools"] | EXTRAS["ray"]) == {}
+    # tests of an optional extra (ray, dream) import it only where it is installed
+    assert undeclared(tests[0] | tests[1], CORE | EXTRAS["dev"] | EXTRAS["tools"] | EXTRAS["ray"] | EXTRAS["dream"]) == {}
 
 
 def test_an_undeclared_import_fails_the_check(tmp_path):

@@ -13,10 +13,10 @@ from jedi.agent.agent import Agent
 from jedi.cli.fit import set_cpu_threads
 from jedi.datamodules.replay import replay_at_checkpoint
 from jedi.dream.contexts import sample_contexts
-from jedi.dream.metrics import dream_metrics
+from jedi.dream.fidelity import dream_metrics
 from jedi.dream.probe import Probe, ProbeReport, frames_to_uint8, load_probe, save_probe, train_probe
 from jedi.dream.rollout import ActionSource, dream
-from jedi.dream.tensorboard import add_video
+from jedi.dream.tensorboard_video import add_video
 from jedi.dream.video import dream_frames, write_video
 from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
 from jedi.run.scores import write_json_atomic

@@ -23,7 +23,7 @@ from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.phases import PhaseError
 from jedi.datamodules.replay import ReplayError
 from jedi.games import UnknownGameError, num_actions
-from jedi.run.checkpoints import CheckpointError
+from jedi.run.checkpoints import CheckpointError, PeriodicCheckpoint
 from jedi.run.configs import ConfigNotFoundError, resolve_config
 from jedi.run.lock import RunLockedError, lock_run
 from jedi.training.collector import EnvCollector
@@ -71,7 +71,7 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         """The run's callbacks as top-level keys, and the values derived from the game and the seed."""
         parser.add_lightning_class_args(EnvCollector, "collector")
         parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
-        parser.add_lightning_class_args(ModelCheckpoint, "periodic_checkpoint")
+        parser.add_lightning_class_args(PeriodicCheckpoint, "periodic_checkpoint")
         parser.add_lightning_class_args(Progress, "progress")
         parser.add_lightning_class_args(WorldModelDiagnostics, "diagnostics")
         parser.add_lightning_class_args(Evaluation, "evaluation")

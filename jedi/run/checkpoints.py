@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins import TorchCheckpointIO
 
 
@@ -18,6 +19,11 @@ def checkpoint_path(run_dir: Path, ckpt: str) -> Path:
     if len(given.parts) > 1 or given.is_file():
         return given
     return Path(run_dir) / "checkpoints" / f"{ckpt.removesuffix('.ckpt')}.ckpt"
+
+
+class PeriodicCheckpoint(ModelCheckpoint):
+    """The `epochNNNN.ckpt` files kept every `every_n_epochs`: a ModelCheckpoint whose checkpointed state has its own
+    key (the class name), so it may run beside the `last.ckpt` one even with the same settings (every epoch)."""
 
 
 class CheckpointError(RuntimeError):

@@ -14,7 +14,7 @@ from PIL import Image
 from jedi.agent.agent import Agent
 from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
 from jedi.dream.contexts import sample_contexts
-from jedi.dream.metrics import dream_metrics
+from jedi.dream.fidelity import dream_metrics
 from jedi.dream.probe import Probe, train_probe
 from jedi.dream.rollout import dream
 from jedi.dream.video import CAPTION

@@ -79,7 +79,8 @@ def build(root: str, max_epochs: int, kill_at: int | None = None,
           stateful_policy: bool = False) -> tuple[L.Trainer, Probe, OnlineReplayDataModule]:
     """Trainer, module and datamodule of the probe run in `root`."""
     phases = {"dynamics": Phase(batch_size=4, segment_length=6, steps_per_epoch=2, first_epoch_steps=3),
-              "reward_end": Phase(batch_size=4, segment_length=19, steps_per_epoch=2, first_epoch_steps=3, beyond_end=True)}
+              "reward_end": Phase(batch_size=4, segment_length=19, steps_per_epoch=2, first_epoch_steps=3, beyond_end=True),
+              "actor_critic": Phase(steps_per_epoch=0, first_epoch_steps=0)}  # no imagination: the Probe has none
     collector = EnvCollector("Catch", budget=BUDGET, steps_per_epoch=20, first_epoch_min_steps=50,
                              first_epoch_max_steps=80, first_epoch_min_rewards=10, seed=3)
     callbacks = [collector, L.pytorch.callbacks.ModelCheckpoint(dirpath=f"{root}/checkpoints", save_last=True,
