@@ -101,7 +101,6 @@ class ImaginationStream:
         if self.state is None:
             self._start(world_model, actor_critic, starts)
         s = self.state = self._on(next(actor_critic.parameters()).device)
-        dynamics, reward_end = world_model.dynamics, world_model.reward_end
         hx = tuple(h.detach() for h in s["ac"])
         out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "final", "reward",
                                                               "terminated", "truncated")}
@@ -111,11 +110,9 @@ class ImaginationStream:
             a_t = Categorical(logits=logits.detach()).sample()  # (B,)
             s["a"][:, -1] = a_t  # the action at z_t is the policy's
             with torch.no_grad():
-                z_next = dynamics.imagine_step(s["z"], s["a"])  # (B, *S)
-                nxt = z_next[:, None] if reward_end.pair else None
-                rew_logits, end_logits, s["r"] = reward_end(z_t[:, None], a_t[:, None], nxt, s["r"])  # (B, 1, 3), (B, 1, 2)
-                reward = Categorical(logits=rew_logits[:, 0]).sample().float() - 1  # (B,)
-                end = Categorical(logits=end_logits[:, 0]).sample()  # (B,)
+                z_next, rew_logits, end_logits, s["r"] = world_model.step(s["z"], s["a"], s["r"])  # (B, *S)
+                reward = Categorical(logits=rew_logits).sample().float() - 1  # (B,)
+                end = Categorical(logits=end_logits).sample()  # (B,)
             s["length"] += 1
             truncated = s["length"] >= self.horizon  # (B,)
             s["z"] = torch.cat([s["z"][:, 1:], z_next[:, None]], dim=1)  # (B, k, *S)

@@ -67,6 +67,16 @@ class WorldModel(L.LightningModule):
         """uint8 frames (B, L, 3, H, W) -> states (B, L, *state_shape); padding (mask (B, L) false) as gray frames."""
         return self.dynamics.encode(obs, mask)
 
+    def step(self, states: torch.Tensor, actions: torch.Tensor, r_state: Any = None,
+             generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, Any]:
+        """One imagined step from states (B, n, *S) and their actions (B, n), the last one a_t taken at z_t:
+        (z_next (B, *S), R's reward logits (B, 3), end logits (B, 2), R's next recurrent state)."""
+        z_t, a_t = states[:, -1], actions[:, -1]  # (B, *S), (B,)
+        z_next = self.dynamics.imagine_step(states, actions, generator)  # (B, *S)
+        nxt = z_next[:, None] if self.reward_end.pair else None
+        reward_logits, end_logits, r_state = self.reward_end(z_t[:, None], a_t[:, None], nxt, r_state)  # (B, 1, 3), (B, 1, 2)
+        return z_next, reward_logits[:, 0], end_logits[:, 0], r_state
+
     def dynamics_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """(loss, logs) of the dynamics model on a world-model batch."""
         return self.dynamics.loss(batch)

@@ -73,8 +73,9 @@ def probe_for(run_dir: Path, out_dir: Path, ckpt: Path, agent: Agent, replay, ar
     """The run's probe decoder for this checkpoint: cached in `out_dir`, else trained now (and cached)."""
     dynamics = agent.world_model.dynamics
     path = out_dir / f"probe_{ckpt.stem}.pt"
-    if Probe(dynamics).pixels:
-        return Probe(dynamics), None
+    identity = Probe(dynamics)
+    if identity.pixels:  # the states are frames: nothing to train or cache
+        return identity, None
     if path.is_file() and not args.retrain_probe:
         probe, report = load_probe(path, dynamics)
         print(f"probe decoder: {path} (held-out MSE {report.held_out_mse:.4f}, mean frame {report.mean_frame_mse:.4f})")

@@ -49,20 +49,16 @@ class WorldModelGame:
     @torch.no_grad()
     def step(self, action: int) -> tuple[np.ndarray, float, float]:
         """Take `action`: the imagined frame (H, W, 3) uint8, R's expected reward and termination probability."""
-        dynamics, reward_end = self.world_model.dynamics, self.world_model.reward_end
-        n = dynamics.num_conditioning
-        a_t = torch.tensor([action])  # (1,)
-        acts = torch.cat([self.history, a_t[:, None]], dim=1)[:, -n:]  # (1, n)
-        z_t = self.states[:, -1]  # (1, *S)
-        z_next = dynamics.imagine_step(self.states[:, -n:], acts, self.generator)  # (1, *S)
-        nxt = z_next[:, None] if reward_end.pair else None
-        reward_logits, end_logits, self.r_state = reward_end(z_t[:, None], a_t[:, None], nxt, self.r_state)
-        p = reward_logits[0, 0].softmax(-1)  # (3,)
+        n = self.world_model.dynamics.num_conditioning
+        acts = torch.cat([self.history, torch.tensor([[action]])], dim=1)[:, -n:]  # (1, n)
+        z_next, reward_logits, end_logits, self.r_state = self.world_model.step(self.states, acts, self.r_state,
+                                                                                self.generator)  # (1, *S)
+        p = reward_logits[0].softmax(-1)  # (3,)
         self.states = torch.cat([self.states, z_next[:, None]], dim=1)[:, -n:]
         self.history = acts[:, 1:]
         self.steps += 1
         frame = frames_to_uint8(self.probe(z_next))[0].numpy()  # (H, W, 3)
-        return frame, float(p[2] - p[0]), float(end_logits[0, 0].softmax(-1)[1])
+        return frame, float(p[2] - p[0]), float(end_logits[0].softmax(-1)[1])
 
 
 def play(game: WorldModelGame, meanings: list[str], scale: int = 8, fps: int = 5,

@@ -6,7 +6,8 @@ import io
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+
+from jedi.envs.gif import save_gif
 
 
 def add_video(log_dir: Path, tag: str, frames: np.ndarray, fps: int = 4, step: int = 0) -> None:
@@ -15,8 +16,7 @@ def add_video(log_dir: Path, tag: str, frames: np.ndarray, fps: int = 4, step: i
     from torch.utils.tensorboard import SummaryWriter
 
     buffer = io.BytesIO()
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    save_gif(buffer, frames, fps)
     image = Summary.Image(height=frames.shape[1], width=frames.shape[2], colorspace=3,
                           encoded_image_string=buffer.getvalue())
     writer = SummaryWriter(str(log_dir))

@@ -12,6 +12,7 @@ from PIL import Image, ImageDraw
 
 from jedi.dream.contexts import Contexts
 from jedi.dream.rollout import Dream
+from jedi.envs.gif import save_gif
 
 CAPTION = 24  # pixels of text under each frame, and of the header
 
@@ -80,6 +81,5 @@ def write_video(path: Path, frames: np.ndarray, fps: int = 4) -> Path:
                 writer.append_data(frame)
         return out
     out = path.with_suffix(".gif")
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    save_gif(out, frames, fps)
     return out

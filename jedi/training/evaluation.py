@@ -14,6 +14,7 @@ import lightning as L
 import numpy as np
 
 from jedi.envs.episodes import EpisodeResult, run_episodes
+from jedi.envs.gif import save_gif
 from jedi.run.scores import EVALUATIONS_FILE, SCORES_FILE, scores_record, write_evaluations, write_json_atomic
 from jedi.training.collector import find_collector
 
@@ -125,16 +126,13 @@ def run_evaluation(agent: Any, *, game: str, env_kwargs: dict[str, Any], run_see
 
 def write_gifs(directory: Path, results: list[EpisodeResult], fps: int = 15) -> list[Path]:
     """Each recorded episode as `episode_KKK.gif` (the agent's 64x64 frames, upscaled 4x); returns the paths."""
-    from PIL import Image
-
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
     for k, result in enumerate(results):
         if result.frames is None:
             continue
         frames = result.frames.repeat(4, axis=1).repeat(4, axis=2)  # (T, 4H, 4W, 3)
-        images = [Image.fromarray(f) for f in frames]
         path = directory / f"episode_{k:03d}.gif"
-        images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+        save_gif(path, frames, fps)
         paths.append(path)
     return paths

@@ -1,0 +1,20 @@
+# The pixel_diffusion (DIAMOND) world model at the same wall-clock budget as configs/breakout_world_model.yaml:
+#   jedi fit --config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml
+# Its D and R updates take about twice JEDI's on CPU, so it gets about half as many (1 + 2 epochs).
+trainer:
+  default_root_dir: runs/breakout-world-model/PixelDiffusion
+data:
+  phases:
+    dynamics: {steps_per_epoch: 100, first_epoch_steps: 450}
+    reward_end: {steps_per_epoch: 25, first_epoch_steps: 50}
+    actor_critic: {batch_size: 8, segment_length: 4, steps_per_epoch: 0, first_epoch_steps: 0}
+model:
+  method: PixelDiffusion
+  dynamics:
+    class_path: jedi.models.dynamics.PixelDiffusion
+    prior_init_args: discard
+    init_args: {channels: [32, 32, 32, 32], depths: [1, 1, 1, 1], cond_dim: 128}
+  reward_end: {pair: true, downsample: true}
+  actor_critic:
+    encoder_channels: [16, 16, 32, 32]
+    encoder_downsample: [true, true, true, true]
