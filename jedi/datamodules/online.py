@@ -61,7 +61,7 @@ class OnlineReplayDataModule(L.LightningDataModule):
         replay_dir: where the replay's files live (default `<trainer.default_root_dir>/replay`).
         frame_shape: (height, width, channels) of a stored frame.
         phases: per training phase (`dynamics`, `reward_end`, `actor_critic`, trained in this order): batch size, segment length,
-            updates per epoch and in the first epoch (default: DIAMOND's).
+            updates per epoch and in the first epoch, the epochs before the phase starts (default: DIAMOND's).
         recency: sampling weights of the episodes split into this many chronological groups, oldest first
             (DIAMOND's: 0.1, 0.1, 0.1, 0.7); null: every step equally likely.
         seed: seed of the segment sampler (`jedi fit` sets it from `seed_everything`).
@@ -96,8 +96,8 @@ class OnlineReplayDataModule(L.LightningDataModule):
 
     def schedule(self) -> dict[str, int]:
         """Batches of each phase in the current epoch (the first epoch has DIAMOND's longer counts)."""
-        first = self.trainer is None or self.trainer.current_epoch == 0
-        return {name: p.first_epoch_steps if first else p.steps_per_epoch for name, p in self.phases.items()}
+        epoch = 1 if self.trainer is None else self.trainer.current_epoch + 1  # 1-based, as DIAMOND counts
+        return {name: p.steps_in_epoch(epoch) for name, p in self.phases.items()}
 
     def sample(self, phase: str, batch_size: int | None = None) -> dict[str, Any]:
         """A batch of the phase's segments (`batch_size`, default the phase's), drawn now from everything collected."""

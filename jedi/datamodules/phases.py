@@ -36,6 +36,9 @@ class Phase:
         steps_per_epoch: updates in every epoch after the first.
         first_epoch_steps: updates in the first epoch.
         beyond_end: whether segments may run past an episode's end (padded and masked; DIAMOND does it for R).
+        start_after_epochs: the phase makes no updates in epochs 1..start_after_epochs (DIAMOND's
+            `start_after_epochs`, 0 in its configs); `first_epoch_steps` applies to epoch 1 only, so a phase that
+            starts later makes `steps_per_epoch` from its first epoch on, as in DIAMOND.
     """
 
     batch_size: int = 32
@@ -43,6 +46,13 @@ class Phase:
     steps_per_epoch: int = 400
     first_epoch_steps: int = 10_000
     beyond_end: bool = False
+    start_after_epochs: int = 0
+
+    def steps_in_epoch(self, epoch: int) -> int:
+        """Updates in the 1-based `epoch`: none until `start_after_epochs` have passed, then DIAMOND's counts."""
+        if epoch <= self.start_after_epochs:
+            return 0
+        return self.first_epoch_steps if epoch == 1 else self.steps_per_epoch
 
 
 def diamond_phases() -> dict[str, Phase]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import pytest
 
 from jedi.datamodules.online import OnlineReplayDataModule
@@ -34,3 +36,20 @@ def test_a_missing_phase_is_refused_rather_than_never_trained():
     del phases["actor_critic"]
     with pytest.raises(PhaseError, match="missing 'actor_critic'"):
         check_phases(phases)
+
+
+def test_a_phase_starts_after_its_epochs_and_never_makes_the_first_epochs_count_then():
+    phase = Phase(steps_per_epoch=40, first_epoch_steps=200, start_after_epochs=3)
+    assert [phase.steps_in_epoch(e) for e in range(1, 6)] == [0, 0, 0, 40, 40]  # DIAMOND: trains when epoch > 3
+    assert [Phase(steps_per_epoch=40, first_epoch_steps=200).steps_in_epoch(e) for e in (1, 2)] == [200, 40]
+
+
+def test_the_datamodules_schedule_counts_epochs_from_the_trainer_as_diamond_does():
+    phases = {name: Phase(steps_per_epoch=4, first_epoch_steps=9) for name in PHASES}
+    phases["actor_critic"] = Phase(steps_per_epoch=4, first_epoch_steps=9, start_after_epochs=1)
+    module = OnlineReplayDataModule(game="Catch", phases=phases)
+    counts = []
+    for epoch in range(3):
+        module.trainer = SimpleNamespace(current_epoch=epoch)  # only current_epoch is read: no Trainer needed
+        counts.append(tuple(module.schedule().values()))
+    assert counts == [(9, 9, 0), (4, 4, 4), (4, 4, 4)]
