@@ -1,12 +1,12 @@
 # The pixel_diffusion (DIAMOND) world model at the same wall-clock budget as configs/breakout_world_model.yaml:
 #   jedi fit --config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml
-# Its D and R updates take about twice JEDI's on CPU, so it gets about half as many (1 + 2 epochs).
+# Its D updates take 2-2.5x JEDI's on CPU (0.5-0.8 against 1.4-1.8 updates/s on one core): fewer in ~25 minutes.
 trainer:
   default_root_dir: runs/breakout-world-model/PixelDiffusion
 data:
   phases:
-    dynamics: {steps_per_epoch: 100, first_epoch_steps: 450}
-    reward_end: {steps_per_epoch: 25, first_epoch_steps: 50}
+    dynamics: {steps_per_epoch: 120, first_epoch_steps: 600}
+    reward_end: {steps_per_epoch: 30, first_epoch_steps: 60}
     actor_critic: {batch_size: 8, segment_length: 4, steps_per_epoch: 0, first_epoch_steps: 0}
 model:
   method: PixelDiffusion

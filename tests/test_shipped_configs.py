@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -41,7 +42,8 @@ def test_an_existing_file_wins_and_inline_yaml_passes_through(elsewhere):
 
 @pytest.mark.parametrize("name", ["nope.yaml", "../configs/debug.yaml", "/no/such/debug.yaml"])
 def test_an_unknown_name_lists_the_shipped_configs(name):
-    with pytest.raises(ConfigNotFoundError, match=rf"^{name}: no such config file, nor a shipped config \(catch.yaml, "):
+    listed = re.escape(", ".join(shipped_configs()))
+    with pytest.raises(ConfigNotFoundError, match=rf"^{name}: no such config file, nor a shipped config \({listed}\)$"):
         resolve_config(name)
 
 

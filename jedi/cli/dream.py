@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from PIL import Image
 
 from jedi.agent.agent import Agent
 from jedi.cli.fit import set_cpu_threads
@@ -16,6 +17,7 @@ from jedi.dream.contexts import sample_contexts
 from jedi.dream.fidelity import dream_metrics
 from jedi.dream.probe import Probe, ProbeReport, frames_to_uint8, load_probe, save_probe, train_probe
 from jedi.dream.rollout import ActionSource, dream
+from jedi.dream.strip import dream_strip
 from jedi.dream.tensorboard_video import add_video
 from jedi.dream.video import dream_frames, write_video
 from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
@@ -35,6 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--metric-contexts", type=int, default=64,
                    help="contexts the numbers are averaged over (default: %(default)s)")
     p.add_argument("--probe-steps", type=int, default=1500, help="probe-decoder updates on first use (default: %(default)s)")
+    p.add_argument("--probe-batch", type=int, default=64, help="frames per probe-decoder update (default: %(default)s)")
     p.add_argument("--retrain-probe", action="store_true", help="train the probe decoder again even if one is cached")
     p.add_argument("--output", type=Path, help="directory for the video and JSON (default: RUN/dream)")
     p.add_argument("--tensorboard", action="store_true", help="also add the video to the run's TensorBoard")
@@ -69,10 +72,10 @@ def action_source(text: str) -> ActionSource:
         raise ValueError(f"--actions: policy, real or comma-separated integers, got {text!r}") from None
 
 
-def probe_for(run_dir: Path, out_dir: Path, ckpt: Path, agent: Agent, replay, args) -> tuple[Probe, ProbeReport | None]:
-    """The run's probe decoder for this checkpoint: cached in `out_dir`, else trained now (and cached)."""
+def probe_for(run_dir: Path, ckpt: Path, agent: Agent, replay, args) -> tuple[Probe, ProbeReport | None]:
+    """The run's probe decoder for this checkpoint: cached in `RUN/dream` (whatever --output), else trained now."""
     dynamics = agent.world_model.dynamics
-    path = out_dir / f"probe_{ckpt.stem}.pt"
+    path = run_dir / "dream" / f"probe_{ckpt.stem}.pt"
     identity = Probe(dynamics)
     if identity.pixels:  # the states are frames: nothing to train or cache
         return identity, None
@@ -81,7 +84,8 @@ def probe_for(run_dir: Path, out_dir: Path, ckpt: Path, agent: Agent, replay, ar
         print(f"probe decoder: {path} (held-out MSE {report.held_out_mse:.4f}, mean frame {report.mean_frame_mse:.4f})")
         return probe, report
     print(f"probe decoder: training {args.probe_steps} updates on {run_dir / 'replay'} (E's latents detached) ...", flush=True)
-    probe, report = train_probe(agent.world_model, replay, steps=args.probe_steps, seed=args.seed)
+    probe, report = train_probe(agent.world_model, replay, steps=args.probe_steps, batch_size=args.probe_batch,
+                                 seed=args.seed, log=lambda line: print(line, flush=True))
     save_probe(path, probe, report)
     print(f"probe decoder: held-out MSE {report.held_out_mse:.4f} (the mean frame: {report.mean_frame_mse:.4f}) -> {path}")
     return probe, report
@@ -89,12 +93,17 @@ def probe_for(run_dir: Path, out_dir: Path, ckpt: Path, agent: Agent, replay, ar
 
 def table(metrics: dict) -> str:
     """The per-step numbers as a text table."""
-    keys = ("latent_error", "psnr", "ssim", "probe_psnr", "reward_agreement", "end_agreement")
-    lines = ["step  real " + " ".join(f"{k:>16}" for k in keys)]
+    keys = ("latent_error", "psnr", "ssim", "probe_psnr", "reward_agreement", "reward_agreement_base",
+            "end_agreement", "end_agreement_base")
+    heads = ("latent_error", "psnr", "ssim", "probe_psnr", "reward", "reward_base", "end", "end_base")
+    lines = ["step  real " + " ".join(f"{k:>12}" for k in heads)]
     for t in range(metrics["steps"]):
         cells = [metrics[k][t] for k in keys]
         lines.append(f"{t + 1:>4} {metrics['real_steps'][t]:>5} "
-                     + " ".join(f"{c:>16.3f}" if c is not None else f"{'-':>16}" for c in cells))
+                     + " ".join(f"{c:>12.3f}" if c is not None else f"{'-':>12}" for c in cells))
+    recall = lambda k: "-" if metrics[f"{k}_recall"] is None else f"{metrics[f'{k}_recall']:.2f}"  # noqa: E731
+    lines.append(f"R on the real events: {recall('reward')} of {metrics['reward_events']} nonzero rewards, "
+                 f"{recall('end')} of {metrics['end_events']} terminations (`_base`: always predicting none)")
     return "\n".join(lines)
 
 
@@ -109,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     agent = Agent.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True).eval()
     replay = replay_at_checkpoint(args.run, checkpoint)
     out_dir = args.output or args.run / "dream"
-    probe, report = probe_for(args.run, out_dir, ckpt, agent, replay, args)
+    probe, report = probe_for(args.run, ckpt, agent, replay, args)
     n = agent.world_model.dynamics.num_conditioning
     rng = np.random.default_rng(args.seed)
     generator = torch.Generator().manual_seed(args.seed)
@@ -131,14 +140,17 @@ def run(args: argparse.Namespace) -> int:
     title = "imagined (pixels)" if probe.pixels else "imagined latents, decoded by the probe"
     frames = dream_frames(shown_dream, shown, imagined, title, scale=max(1, 256 // imagined.shape[-2]))
     video = write_video(out_dir / f"dream_{ckpt.stem}", frames, fps=args.fps)
+    still = out_dir / f"dream_{ckpt.stem}.png"
+    Image.fromarray(dream_strip(shown, imagined, scale=max(1, 128 // imagined.shape[-2]))).save(still)
     doc = {"run": str(args.run), "checkpoint": str(ckpt), "method": agent.method, "horizon": args.horizon,
            "actions": args.actions, "seed": args.seed, "decoded_by_probe": not probe.pixels,
-           "probe": None if report is None else vars(report), "video": str(video), **metrics}
+           "probe": None if report is None else vars(report), "video": str(video), "still": str(still),
+           **metrics}
     write_json_atomic(out_dir / f"dream_{ckpt.stem}.json", doc)
     if args.tensorboard:
         add_video(args.run / "tensorboard", f"dream/{ckpt.stem}", frames, fps=args.fps)
     print(table(metrics))
-    print(f"wrote {video} ({len(frames)} frames of {frames.shape[2]}x{frames.shape[1]}) and "
+    print(f"wrote {video} ({len(frames)} frames of {frames.shape[2]}x{frames.shape[1]}), {still} and "
           f"{out_dir / f'dream_{ckpt.stem}.json'}")
     return 0
 

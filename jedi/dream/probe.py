@@ -6,6 +6,8 @@ frames of a dream are decoded by it, so they picture what the imagined latents h
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,7 @@ class ProbeReport:
     """How well the probe decodes latents of held-out replay frames (pixels in [-1, 1])."""
 
     steps: int
+    batch_size: int
     train_mse: float  # the last 50 updates' mean loss
     held_out_mse: float  # on frames of episodes the probe never saw
     mean_frame_mse: float  # predicting the training frames' mean frame for every held-out frame: the bar to beat
@@ -53,6 +56,12 @@ def episode_frames(replay: EpisodeReplay, episodes: np.ndarray) -> torch.Tensor:
     return torch.as_tensor(frames).permute(0, 3, 1, 2).contiguous()
 
 
+@torch.no_grad()
+def encode_frames(world_model: Any, frames: torch.Tensor, device: torch.device, chunk: int = 256) -> torch.Tensor:
+    """E's latents (N, *S) of uint8 frames (N, 3, H, W), `chunk` frames at a time, without gradient."""
+    return torch.cat([world_model.encode(part.to(device)[:, None])[:, 0] for part in frames.split(chunk)])
+
+
 class Probe(nn.Module):
     """States -> frames: a Decoder mirroring E for a latent plugin; the identity for a pixel plugin (its states are frames)."""
 
@@ -63,12 +72,17 @@ class Probe(nn.Module):
 
     def forward(self, states: torch.Tensor) -> torch.Tensor:
         """States (B, *S) -> pixels (B, 3, H, W) in [-1, 1]."""
-        return states if self.pixels else self.decoder(states)
+        # NCHW: the latents of a channels_last agent are NHWC, and torch's CPU backward of the decoder on them crashes
+        return states if self.pixels else self.decoder(states.contiguous())
 
 
 def train_probe(world_model: Any, replay: EpisodeReplay, steps: int = 1500, batch_size: int = 64, lr: float = 1e-3,
-                held_out: float = 0.1, seed: int = 0) -> tuple[Probe, ProbeReport | None]:
-    """A probe trained `steps` Adam updates on E's detached latents of the replay's training episodes, and its report."""
+                held_out: float = 0.1, seed: int = 0, log: Callable[[str], None] | None = None,
+                log_every_s: float = 30.0) -> tuple[Probe, ProbeReport | None]:
+    """A probe trained `steps` Adam updates on E's detached latents of the replay's training episodes, and its report.
+
+    `log` receives a progress line (update, loss, ETA) every `log_every_s` seconds.
+    """
     probe = Probe(world_model.dynamics)
     if probe.pixels:  # nothing to train
         return probe, None
@@ -76,24 +90,27 @@ def train_probe(world_model: Any, replay: EpisodeReplay, steps: int = 1500, batc
     probe.to(device)
     train, test = split_episodes(replay, held_out)
     frames, held = episode_frames(replay, train), episode_frames(replay, test)  # (N, 3, H, W), (M, 3, H, W)
+    latents = encode_frames(world_model, frames, device)  # (N, *S) once: no gradient ever reaches E
     generator = torch.Generator().manual_seed(seed)
     optimizer = torch.optim.Adam(probe.parameters(), lr=lr)
     losses = []
-    for _ in range(steps):
+    start = last = time.perf_counter()
+    for i in range(steps):
         idx = torch.randint(0, len(frames), (batch_size,), generator=generator)  # (B,)
-        batch = frames[idx].to(device)  # (B, 3, H, W)
-        with torch.no_grad():
-            z = world_model.encode(batch[:, None])[:, 0]  # (B, *S), no gradient into E
-        loss = nn.functional.mse_loss(probe(z), to_pixels(batch))
+        loss = nn.functional.mse_loss(probe(latents[idx]), to_pixels(frames[idx].to(device)))  # (B, *S) -> (B, 3, H, W)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
         losses.append(loss.item())
+        if log is not None and time.perf_counter() - last >= log_every_s:
+            last = time.perf_counter()
+            eta = (last - start) / (i + 1) * (steps - i - 1)
+            log(f"probe decoder: update {i + 1}/{steps}, loss {np.mean(losses[-50:]):.4f}, ETA {eta:.0f}s")
     with torch.no_grad():
         target = to_pixels(held.to(device))  # (M, 3, H, W)
-        decoded = torch.cat([probe(world_model.encode(chunk[:, None])[:, 0]) for chunk in held.to(device).split(256)])
+        decoded = torch.cat([probe(z) for z in encode_frames(world_model, held, device).split(256)])  # (M, 3, H, W)
         mean_frame = to_pixels(frames.to(device)).mean(0, keepdim=True)  # (1, 3, H, W)
-        report = ProbeReport(steps=steps, train_mse=float(np.mean(losses[-50:])),
+        report = ProbeReport(steps=steps, batch_size=batch_size, train_mse=float(np.mean(losses[-50:])),
                              held_out_mse=float(nn.functional.mse_loss(decoded, target)),
                              mean_frame_mse=float(nn.functional.mse_loss(mean_frame.expand_as(target), target)),
                              held_out_frames=len(held))

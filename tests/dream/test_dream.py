@@ -17,6 +17,7 @@ from jedi.dream.contexts import sample_contexts
 from jedi.dream.fidelity import dream_metrics
 from jedi.dream.probe import Probe, train_probe
 from jedi.dream.rollout import dream
+from jedi.dream.strip import GAP, HEADER, LABEL, dream_strip, strip_cell
 from jedi.dream.video import CAPTION
 from tests.datamodules.test_replay import fill
 from tests.test_fit_command import jedi
@@ -97,6 +98,17 @@ def test_the_probe_decodes_held_out_frames_better_than_their_mean_frame_and_leav
     assert not any(p.requires_grad and p.grad is not None for p in agent.parameters())
 
 
+def test_the_probe_trains_on_the_nhwc_latents_of_a_channels_last_agent(loaded):
+    agent, replay = loaded  # torch's CPU backward crashed on NHWC latents (configs/catch.yaml sets channels_last)
+    nhwc = copy.deepcopy(agent).to(memory_format=torch.channels_last)
+    frame = torch.as_tensor(replay.episode(0)["obs"][:1]).permute(0, 3, 1, 2)[None]  # (1, 1, 3, H, W)
+    assert nhwc.world_model.encode(frame)[:, 0].is_contiguous(memory_format=torch.channels_last)
+    lines = []
+    probe, report = train_probe(nhwc.world_model, replay, steps=20, seed=0, log=lines.append, log_every_s=0)
+    assert report.steps == 20 and np.isfinite(report.held_out_mse)
+    assert len(lines) == 20 and lines[-1].startswith("probe decoder: update 20/20, loss ")  # progress, every update
+
+
 def test_a_perfect_dream_scores_the_probes_own_floor(loaded):
     agent, replay = loaded
     contexts = sample_contexts(replay, np.random.default_rng(3), count=6, n=4, horizon=5)
@@ -109,14 +121,34 @@ def test_a_perfect_dream_scores_the_probes_own_floor(loaded):
     assert all(metrics["latent_error"][t] is None for t in range(5) if t not in reached)
 
 
+def test_r_that_never_predicts_an_event_scores_the_base_rate_and_an_oracle_recalls_every_event(loaded):
+    agent, replay = loaded
+    contexts = sample_contexts(replay, np.random.default_rng(4), count=32, n=4, horizon=6)
+    out = dream(agent.world_model, agent.actor_critic.net, contexts, 6, "real", torch.Generator().manual_seed(0))
+    real_class = contexts.real_reward.sign().long() + 1  # (K, H) in {0, 1, 2}
+    assert (contexts.valid & (real_class != 1)).any() and (contexts.valid & contexts.real_terminated.bool()).any()
+    probe = Probe(agent.world_model.dynamics)
+    out.reward_p, out.end = torch.nn.functional.one_hot(torch.ones_like(real_class), 3).float(), torch.zeros_like(out.end)
+    never = dream_metrics(out, contexts, probe)  # R predicts "no reward, no termination" everywhere
+    assert never["reward_agreement"] == never["reward_agreement_base"] and never["reward_recall"] == 0.0
+    assert never["end_agreement"] == never["end_agreement_base"] and never["end_recall"] == 0.0
+    assert min(v for v in never["end_agreement_base"] if v is not None) < 1.0
+    out.reward_p, out.end = torch.nn.functional.one_hot(real_class, 3).float(), contexts.real_terminated.clone()
+    oracle = dream_metrics(out, contexts, probe)
+    assert oracle["reward_recall"] == oracle["end_recall"] == 1.0
+    assert oracle["reward_events"] == int((contexts.valid & (real_class != 1)).sum()) == never["reward_events"]
+    assert all(v == 1.0 for v in oracle["end_agreement"] if v is not None)
+
+
 def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(catch_run):
-    done = jedi("dream", str(catch_run), "--horizon", "6", "--contexts", "2", "--probe-steps", "50",
+    done = jedi("dream", str(catch_run), "--horizon", "6", "--contexts", "2", "--probe-steps", "50", "--probe-batch", "16",
                 "--metric-contexts", "8", "--tensorboard")
     assert "probe decoder: held-out MSE" in done.stdout
     doc = json.loads((catch_run / "dream" / "dream_last.json").read_text())
     video = Path(doc["video"])
     assert video.parent == catch_run / "dream" and video.suffix in (".gif", ".mp4")
     assert doc["decoded_by_probe"] and len(doc["latent_error"]) == 6 and doc["probe"]["steps"] == 50
+    assert doc["probe"]["batch_size"] == 16
     # two columns of 32x32 frames at 8x (256 px) and a 4 px gap; a header, then per context a frame + caption
     width, height = 2 * 256 + 4, CAPTION + 2 * (256 + CAPTION)
     if video.suffix == ".gif":
@@ -130,6 +162,8 @@ def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(ca
             count, first = reader.count_frames(), reader.get_data(0)
         assert count == 4 + 6
         assert first.shape == (height + (-height) % 16, width + (-width) % 16, 3)  # padded to H.264's 16
+    with Image.open(doc["still"]) as still:  # 2 contexts x (real, dream) rows of 4 + 6 frames at 4x (128 px)
+        assert still.size == (LABEL + 10 * (128 + GAP) + GAP, HEADER + 4 * (128 + GAP) + 2 * GAP + GAP)
     again = jedi("dream", str(catch_run), "--horizon", "2", "--contexts", "1", "--metric-contexts", "2")
     assert f"probe decoder: {catch_run / 'dream' / 'probe_last.pt'}" in again.stdout  # cached, not retrained
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -137,6 +171,25 @@ def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(ca
     events = EventAccumulator(str(catch_run / "tensorboard"), size_guidance={"images": 0})
     events.Reload()
     assert "dream/last" in events.Tags()["images"]
+
+
+def test_the_still_shows_the_context_in_both_rows_then_the_real_and_the_imagined_frames(tmp_path):
+    replay = EpisodeReplay(tmp_path)
+    fill(replay, [6, 9])  # frame(e, t): channel 0 is the episode + 1, channel 1 the time
+    contexts = sample_contexts(replay, np.random.default_rng(1), count=3, n=4, horizon=4)
+    imagined = torch.randint(0, 256, (3, 4, 64, 64, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(0))
+    image = dream_strip(contexts, imagined, scale=2)
+    up = lambda frame: np.asarray(frame).repeat(2, axis=0).repeat(2, axis=1)  # noqa: E731
+    assert (contexts.real_length < 4).any()  # some real row runs past its episode's end
+    for i in range(3):
+        for j in range(4):
+            context = up(contexts.obs[i, j].permute(1, 2, 0))
+            assert (image[strip_cell((64, 64), 2, i, 0, j)] == context).all()
+            assert (image[strip_cell((64, 64), 2, i, 1, j)] == context).all()
+        for t in range(4):
+            real = up(contexts.real_obs[i, t].permute(1, 2, 0)) if t < contexts.real_length[i] else 0
+            assert (image[strip_cell((64, 64), 2, i, 0, 4 + t)] == real).all()
+            assert (image[strip_cell((64, 64), 2, i, 1, 4 + t)] == up(imagined[i, t])).all()
 
 
 def test_a_missing_checkpoint_is_a_one_line_error(tmp_path):
