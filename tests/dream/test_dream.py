@@ -163,7 +163,8 @@ def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(ca
         assert count == 4 + 6
         assert first.shape == (height + (-height) % 16, width + (-width) % 16, 3)  # padded to H.264's 16
     with Image.open(doc["still"]) as still:  # 2 contexts x (real, dream) rows of 4 + 6 frames at 4x (128 px)
-        assert still.size == (LABEL + 10 * (128 + GAP) + GAP, HEADER + 4 * (128 + GAP) + 2 * GAP + GAP)
+        # each frame followed by a gap, and twice the gap between the two contexts
+        assert still.size == (LABEL + 10 * (128 + GAP), HEADER + 4 * (128 + GAP) + 2 * GAP)
     again = jedi("dream", str(catch_run), "--horizon", "2", "--contexts", "1", "--metric-contexts", "2")
     assert f"probe decoder: {catch_run / 'dream' / 'probe_last.pt'}" in again.stdout  # cached, not retrained
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
