@@ -3,6 +3,7 @@ learns the rewarded action of a frozen toy world model in imagination."""
 
 from __future__ import annotations
 
+from functools import partial
 from types import SimpleNamespace
 
 import torch
@@ -10,6 +11,7 @@ from torch import nn
 
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
 from jedi.agent.optim import OptimConfig
+from jedi.agent.world_model import WorldModel
 from tests.models.tiny import random_batch, randomize_output_layer, tiny_dynamics
 
 STATE = (4, 8, 8)
@@ -53,7 +55,9 @@ def toy_world() -> SimpleNamespace:
     """A frozen world model over random states that stay put: only the action decides the reward."""
     dynamics = SimpleNamespace(num_conditioning=4, imagine_step=lambda z, a, generator=None: z[:, -1])
     encode = lambda obs, mask=None: torch.randn(*obs.shape[:2], *STATE)  # noqa: E731
-    return SimpleNamespace(dynamics=dynamics, reward_end=Bandit(), encode=encode)
+    world = SimpleNamespace(dynamics=dynamics, reward_end=Bandit(), encode=encode)
+    world.step = partial(WorldModel.step, world)  # the real imagined step (D, then R) over the toy parts
+    return world
 
 
 def starts(n: int) -> dict[str, torch.Tensor]:
