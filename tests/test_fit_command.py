@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import re
 import signal
 import subprocess
@@ -23,9 +24,15 @@ DEBUG = ROOT / "configs" / "debug.yaml"
 PROGRESS = re.compile(r"^epoch (\d+)/2 \| env ([\d,]+)/400 \|.* ETA", re.MULTILINE)
 
 
-def jedi(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    """Run `python -m jedi ARGS` from the repository root."""
-    done = subprocess.run([sys.executable, "-m", "jedi", *args], cwd=ROOT, capture_output=True, text=True, timeout=600)
+# Fits compared bit for bit run on one thread: with two, CPU reductions may sum in another order from run to run
+# (weights ~1e-9 apart), and such a test compares what a feature changes, not thread scheduling.
+ONE_THREAD = {"OMP_NUM_THREADS": "1"}
+
+
+def jedi(*args: str, check: bool = True, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run `python -m jedi ARGS` from the repository root (`env`: variables added to this process's)."""
+    done = subprocess.run([sys.executable, "-m", "jedi", *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                          env=None if env is None else {**os.environ, **env})
     if check and done.returncode != 0:
         raise AssertionError(f"jedi {' '.join(args)} exited {done.returncode}:\n{done.stderr[-3000:]}")
     return done
@@ -140,3 +147,13 @@ def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert f"another jedi fit (pid {holder.pid}) is running in {run}" in done.stderr
     assert sorted(p.name for p in run.iterdir()) == [".lock"]  # no config.yaml, checkpoints or replay written
+
+
+@pytest.mark.parametrize(("given", "expected"), [("1", 1), ("3", 3), (None, None), ("0", None), ("two", None)])
+def test_fit_takes_omp_num_threads_when_it_is_a_positive_integer_else_every_core_it_may_use(monkeypatch, given, expected):
+    from jedi.cli.fit import cpu_threads
+
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    if given is not None:
+        monkeypatch.setenv("OMP_NUM_THREADS", given)
+    assert cpu_threads() == (expected or len(os.sched_getaffinity(0)))

@@ -35,10 +35,18 @@ CONFIG_FILE = "config.yaml"
 CONFIG_FLAGS = ("--config", "-c")
 
 
+def cpu_threads() -> int:
+    """Torch's CPU threads: `OMP_NUM_THREADS` when it is a positive integer, else every core this process may run on."""
+    given = os.environ.get("OMP_NUM_THREADS", "").strip()
+    if given.isdigit() and int(given) > 0:
+        return int(given)
+    return max(1, len(os.sched_getaffinity(0)))
+
+
 def set_cpu_threads() -> None:
-    """Without CUDA, use every core this process may run on (Lightning leaves torch's thread count alone)."""
+    """Without CUDA, set torch's thread count to `cpu_threads()` (Lightning leaves it alone)."""
     if not torch.cuda.is_available():
-        torch.set_num_threads(max(1, len(os.sched_getaffinity(0))))
+        torch.set_num_threads(cpu_threads())
 
 
 class SaveRunConfig(SaveConfigCallback):

@@ -16,7 +16,7 @@ import torch
 
 from jedi.agent.open_loop import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
 from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
-from tests.test_fit_command import jedi
+from tests.test_fit_command import ONE_THREAD, jedi
 
 TINY_CATCH = Path(__file__).with_name("tiny_catch.yaml")
 ROOT = Path(__file__).resolve().parents[2]
@@ -137,13 +137,14 @@ def final_state(run: Path) -> dict[str, torch.Tensor]:
 
 @pytest.fixture(scope="module")
 def tiny_runs(tmp_path_factory) -> tuple[Path, Path]:
-    """Two fits of tiny Catch with a checkpoint every epoch: with the diagnostics, and without them."""
+    """Two fits of tiny Catch with a checkpoint every epoch, with the diagnostics and without them (one thread)."""
     root = tmp_path_factory.mktemp("diagnostics")
     with_diagnostics, without = root / "with", root / "without"
     periodic = ("--periodic_checkpoint.every_n_epochs", "1")
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(with_diagnostics), *periodic)
+    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(with_diagnostics), *periodic,
+         env=ONE_THREAD)
     jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(without), *periodic,
-         "--diagnostics.every_n_epochs", "0")
+         "--diagnostics.every_n_epochs", "0", env=ONE_THREAD)
     return with_diagnostics, without
 
 

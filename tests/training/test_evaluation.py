@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from jedi.run.scores import EVALUATION_COLUMNS, EVALUATIONS_FILE
-from tests.test_fit_command import jedi
+from tests.test_fit_command import ONE_THREAD, jedi
 from tests.training.test_diagnostics import TINY_CATCH, final_state
 
 EVAL = ("--evaluation.every_n_epochs", "1", "--evaluation.episodes_during_training", "3")
@@ -27,17 +27,18 @@ def rows(path: Path) -> list[dict[str, str]]:
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict[str, Path]:
     """tiny Catch fitted 2 epochs: evaluated every epoch (with timed progress lines), not evaluated, and evaluated
-    but stopped after epoch 1 and resumed."""
+    but stopped after epoch 1 and resumed (one thread each: compared bit for bit)."""
     root = tmp_path_factory.mktemp("evaluation")
     out = {name: root / name for name in ("evaluated", "plain", "resumed")}
-    done = jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["evaluated"]), *EVAL, *LINES)
+    done = jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["evaluated"]), *EVAL, *LINES,
+                env=ONE_THREAD)
     (out["evaluated"] / "stdout.txt").write_text(done.stdout)
     jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["plain"]),
-         "--evaluation.every_n_epochs", "0")
+         "--evaluation.every_n_epochs", "0", env=ONE_THREAD)
     jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["resumed"]), *EVAL,
-         "--trainer.max_epochs", "1")
+         "--trainer.max_epochs", "1", env=ONE_THREAD)
     jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["resumed"]), *EVAL,
-         "--ckpt_path", "last")
+         "--ckpt_path", "last", env=ONE_THREAD)
     return out
 
 
