@@ -28,8 +28,7 @@ def dream_strip(contexts: Contexts, imagined: torch.Tensor, scale: int = 2) -> n
     probe's decoding).
     """
     context = contexts.obs.permute(0, 1, 3, 4, 2).numpy()  # (K, n, H, W, 3)
-    real = contexts.real_obs.permute(0, 1, 3, 4, 2).numpy()  # (K, T, H, W, 3)
-    real[~contexts.valid.numpy()] = 0
+    real = contexts.real_obs.permute(0, 1, 3, 4, 2).numpy()  # (K, T, H, W, 3), zeros (black) past the episode
     rows = (real, imagined.numpy())  # (K, T, H, W, 3) each
     k, n, h, w = context.shape[:4]
     columns = n + real.shape[1]
