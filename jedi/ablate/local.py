@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import ctypes
 import os
 import shlex
 import signal
 import subprocess
-import sys
 import time
 from collections import Counter
 from datetime import datetime
@@ -15,36 +13,43 @@ from datetime import datetime
 from jedi.ablate.grid import Cell, cell_command, is_finished, resumes
 from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Status
 from jedi.run.lock import wait_until_unlocked
+from jedi.run.parent import child_env
 
 POLL_S = 1.0
 STOP_GRACE_S = 30.0  # a fit stopped by SIGTERM gets this long before SIGKILL
 LOCK_WAIT_S = 120.0  # a cell's start waits this long for an earlier fit of it (a lost worker's, stopping) to exit
-PR_SET_PDEATHSIG = 1
-PRCTL = ctypes.CDLL(None).prctl if sys.platform.startswith("linux") else None  # looked up here, not in the forked child
 
 
-def die_with_parent() -> None:
-    """In the child, before exec: Linux sends it SIGTERM when the process that started it dies (even by SIGKILL)."""
-    if PRCTL is not None:
-        PRCTL(PR_SET_PDEATHSIG, signal.SIGTERM)
+def cell_threads(cpus: float, cells: int = 1) -> int:
+    """Torch threads of each of `cells` fits sharing `cpus` cores: the launcher's `OMP_NUM_THREADS` where the user
+    set it, else an equal share, at least one (2 fits of 2 threads on 2 cores ran epochs 10-15x slower)."""
+    given = os.environ.get("OMP_NUM_THREADS", "").strip()
+    if given.isdigit() and int(given) > 0:
+        return int(given)
+    return max(1, int(cpus) // max(1, cells))
 
 
-def start_cell(cell: Cell, extra: list[str], env: dict[str, str] | None = None) -> subprocess.Popen:
+def cell_env(threads: int, **extra: str) -> dict[str, str]:
+    """This process's environment for a cell's fit: `OMP_NUM_THREADS` (which `jedi fit` honours) set to `threads`."""
+    return {**os.environ, "OMP_NUM_THREADS": str(threads), **extra}
+
+
+def start_cell(cell: Cell, extra: list[str], env: dict[str, str]) -> subprocess.Popen:
     """Start the cell's `jedi fit` (resuming if it has a last.ckpt), its stdout and stderr appended to its fit.log.
 
-    It first waits for the run directory's lock: the fit of a lost Ray worker gets SIGTERM (die_with_parent) and
-    may still be stopping when the retry starts. A fit still holding it after that fails with a one-line error.
+    It first waits for the run directory's lock: the fit of a lost Ray worker gets SIGTERM (`jedi.run.parent`)
+    and may still be stopping when the retry starts. A fit still holding it after that fails with a one-line error.
     """
     wait_until_unlocked(cell.run_dir, LOCK_WAIT_S)
     command = cell_command(cell, extra)
     with cell.log.open("a") as log:
         what = "resume" if resumes(cell) else "fresh start"
-        log.write(f"== jedi ablate {datetime.now().isoformat(timespec='seconds')} on {os.uname().nodename}, {what}: "
-                  f"{shlex.join(command)}\n")
+        log.write(f"== jedi ablate {datetime.now().isoformat(timespec='seconds')} on {os.uname().nodename}, {what}, "
+                  f"OMP_NUM_THREADS={env['OMP_NUM_THREADS']}: {shlex.join(command)}\n")
         log.flush()
         return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                env={**(env or os.environ), "PYTHONUNBUFFERED": "1"}, start_new_session=True,
-                                preexec_fn=die_with_parent)
+                                env=child_env({**env, "PYTHONUNBUFFERED": "1"}),
+                                start_new_session=True)
 
 
 def signal_group(process: subprocess.Popen, sig: int) -> None:
@@ -68,11 +73,12 @@ def stop(processes: list[subprocess.Popen]) -> None:
             process.wait()
 
 
-def run_cell(cell: Cell, extra: list[str]) -> int:
-    """Run the cell's fit to the end and return its exit status (0 at once if it already finished); stop it if interrupted."""
+def run_cell(cell: Cell, extra: list[str], threads: int) -> int:
+    """Run the cell's fit on `threads` torch threads to the end and return its exit status (0 at once if it already
+    finished); stop it if interrupted."""
     if is_finished(cell):
         return 0
-    process = start_cell(cell, extra)
+    process = start_cell(cell, extra, cell_env(threads))
     try:
         return process.wait()
     finally:
@@ -98,9 +104,11 @@ def visible_gpus() -> list[str]:
 
 
 def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay, max_parallel: int | None) -> None:
-    """Run every pending cell, `max_parallel` at once (default: one per GPU, or one), each on the least busy GPU."""
+    """Run every pending cell, `max_parallel` at once (default: one per GPU, or one), each on the least busy GPU,
+    each with an equal share of this process's cores as its torch threads."""
     gpus = visible_gpus()
     max_parallel = max_parallel or max(1, len(gpus))
+    threads = cell_threads(len(os.sched_getaffinity(0)), max_parallel)
     queue = [cell for cell, status in statuses.items() if status.state == PENDING]
     running: dict[Cell, tuple[subprocess.Popen, str | None]] = {}
     try:
@@ -109,7 +117,7 @@ def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDispl
                 cell = queue.pop(0)
                 busy = Counter(gpu for _, gpu in running.values())
                 gpu = min(gpus, key=lambda g: busy[g]) if gpus else None
-                env = {**os.environ, "CUDA_VISIBLE_DEVICES": gpu} if gpu is not None else None
+                env = cell_env(threads, **({"CUDA_VISIBLE_DEVICES": gpu} if gpu is not None else {}))
                 running[cell] = (start_cell(cell, extra, env), gpu)
                 statuses[cell] = Status(RUNNING, f"GPU {gpu}" if gpu is not None else "")
             for cell, (process, _) in list(running.items()):

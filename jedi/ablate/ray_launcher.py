@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from types import ModuleType
 
 from jedi.ablate.grid import Cell, GridError
-from jedi.ablate.local import finished_status, run_cell
+from jedi.ablate.local import cell_threads, finished_status, run_cell
 from jedi.ablate.table import FAILED, PENDING, RUNNING, GridDisplay, Status
 
 POLL_S = 1.0
@@ -75,7 +75,8 @@ def run_ray(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay
         task = ray.remote(num_gpus=gpus, num_cpus=options.cpus_per_cell, max_retries=options.max_retries)(run_cell)
         pending = [cell for cell, status in statuses.items() if status.state == PENDING]
         sizes = {cell: log_size(cell) for cell in pending}
-        refs = {task.remote(cell, extra): cell for cell in pending}
+        threads = cell_threads(options.cpus_per_cell)  # the task's CPUs (at least one thread)
+        refs = {task.remote(cell, extra, threads): cell for cell in pending}
         try:
             wait(ray, refs, statuses, sizes, display)
         finally:

@@ -96,7 +96,7 @@ def test_a_finished_cell_is_not_run_again(tmp_path, monkeypatch):
     cell = cells(tmp_path)[0]
     finish(cell)
     monkeypatch.setattr(local, "start_cell", lambda *a: pytest.fail("started a finished cell"))
-    assert local.run_cell(cell, []) == 0
+    assert local.run_cell(cell, [], threads=1) == 0
 
 
 LINE = "epoch 12/1000 | env 11,100/100,000 | return -3.50 | D 0.120 R 0.310 AC -0.020 | 41.2s/epoch | ETA 11h17m"
@@ -142,11 +142,12 @@ def test_the_plain_table_is_printed_only_when_a_state_changes(tmp_path):
 
 
 def fake_fit(tmp_path: Path, sleep_s: float | dict[str, float]):
-    """A start_cell that runs a small Python process: records its CUDA_VISIBLE_DEVICES, sleeps (per game, if a dict),
-    writes scores.json."""
-    def start(cell, extra, env=None):
+    """A start_cell that runs a small Python process: records its CUDA_VISIBLE_DEVICES and OMP_NUM_THREADS, sleeps
+    (per game, if a dict), writes scores.json."""
+    def start(cell, extra, env):
         sleep = sleep_s[cell.game] if isinstance(sleep_s, dict) else sleep_s
-        code = (f"import os, time; open({str(tmp_path / cell.game)!r}, 'w').write(os.environ.get('CUDA_VISIBLE_DEVICES', '-'));"
+        code = (f"import os, time; open({str(tmp_path / cell.game)!r}, 'w').write(os.environ.get('CUDA_VISIBLE_DEVICES', '-')"
+                f" + '|' + os.environ['OMP_NUM_THREADS']);"
                 f" time.sleep({sleep}); os.makedirs({str(cell.run_dir)!r}, exist_ok=True); open({str(cell.scores)!r}, 'w')")
         return local.subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
     return start
@@ -174,8 +175,24 @@ def test_the_local_launcher_runs_n_at_once_each_on_the_least_busy_gpu(tmp_path, 
     local.run_local(statuses, [], display, max_parallel=None)  # one per GPU: 2 at once
     assert all(s.state == DONE for s in statuses.values())
     assert max(display.running) == 2
-    gpu = {game: (tmp_path / game).read_text() for game in ("Breakout", "Pong", "Boxing")}
+    gpu = {game: (tmp_path / game).read_text().split('|')[0] for game in ("Breakout", "Pong", "Boxing")}
     assert {gpu["Breakout"], gpu["Pong"]} == {"3", "5"} and gpu["Boxing"] == gpu["Pong"]
+
+
+@pytest.mark.parametrize(("omp", "max_parallel", "expected"), [(None, 2, "4"), (None, 3, "2"), (None, 16, "1"), ("3", 2, "3")])
+def test_each_local_cell_gets_its_share_of_the_cores_as_threads_unless_omp_num_threads_is_set(
+        tmp_path, monkeypatch, omp, max_parallel, expected):
+    grid = cells(tmp_path, variants="jedi", games_="Breakout,Pong")
+    monkeypatch.setenv("CUDA_VISIBLE_DEVICES", "")
+    monkeypatch.setattr(local.os, "sched_getaffinity", lambda pid: set(range(8)))  # an 8-core machine
+    if omp is None:
+        monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    else:
+        monkeypatch.setenv("OMP_NUM_THREADS", omp)
+    monkeypatch.setattr(local, "start_cell", fake_fit(tmp_path, 0.1))
+    statuses = {cell: Status() for cell in grid}
+    local.run_local(statuses, [], Recorder(statuses), max_parallel=max_parallel)
+    assert [(tmp_path / game).read_text().split('|')[1] for game in ("Breakout", "Pong")] == [expected, expected]
 
 
 def test_an_interrupted_local_launcher_stops_its_fits(tmp_path, monkeypatch):
