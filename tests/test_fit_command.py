@@ -125,6 +125,11 @@ def test_evaluate_writes_scores_and_gifs_from_the_runs_config(debug_run, tmp_pat
     (("--model.no_such_key", "1"), "no_such_key"),
     (("--ckpt_path", "{corrupt}"), "not a readable checkpoint"),
     (("--ckpt_path", "{missing}"), "no such checkpoint file"),
+    (("--trainer.devices", "2"), "--trainer.devices 2: a run trains on one device"),
+    (("--trainer.devices", "[0, 1]"), "--trainer.devices [0, 1]: a run trains on one device"),
+    (("--trainer.devices", "auto"), "--trainer.devices auto: a run trains on one device"),
+    (("--trainer.strategy", "ddp"), "--trainer.strategy ddp: a run trains on one device"),
+    (("--trainer.num_nodes", "2"), "--trainer.num_nodes 2: a run trains on one device"),
 ])
 def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path):
     corrupt = tmp_path / "corrupt.ckpt"
@@ -134,6 +139,7 @@ def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path
     assert done.returncode == 2
     assert message in done.stderr
     assert "Traceback" not in done.stderr
+    assert not (tmp_path / "run").exists()  # refused before the run directory is created
 
 
 def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing(tmp_path):

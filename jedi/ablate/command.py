@@ -24,6 +24,7 @@ from jedi.ablate.grid import (
     resumes,
 )
 from jedi.ablate.local import run_local
+from jedi.ablate.precheck import check_cell_configs
 from jedi.ablate.ray_launcher import RayOptions, RayStartError, import_ray, run_ray
 from jedi.ablate.table import FAILED, PENDING, SKIPPED, GridDisplay, Status, counts, render
 from jedi.games import UnknownGameError
@@ -178,7 +179,7 @@ def exit_with(status: int) -> int:
 
 
 def run(args: argparse.Namespace, extra: list[str]) -> int:
-    """Validate everything, then dry-run, report, or run the grid and report over it."""
+    """Validate everything (each variant's fit config too), then dry-run, report, or run the grid and report over it."""
     check_args(args, extra)
     resolve_configs(args)
     if args.launcher == "ray":
@@ -192,6 +193,7 @@ def run(args: argparse.Namespace, extra: list[str]) -> int:
     if args.report:
         return write_report([cell.run_dir for cell in cells if is_finished(cell)], out)
     statuses = {cell: Status(SKIPPED if is_finished(cell) else PENDING) for cell in cells}
+    check_cell_configs([cell for cell, status in statuses.items() if status.state == PENDING], extra)
     console = Console()
     if args.dry_run:
         print_dry_run(console, statuses, extra)

@@ -110,15 +110,16 @@ def resumes(cell: Cell) -> bool:
     return cell.last_checkpoint.is_file() and not is_finished(cell)
 
 
+def fit_arguments(cell: Cell, extra: list[str], resume: bool) -> list[str]:
+    """The arguments of the cell's `jedi fit`: its configs, game, seed and run directory, `--ckpt_path` if `resume`."""
+    args = [arg for config in cell.configs for arg in ("--config", str(config))]
+    args += ["--data.game", cell.game, "--seed_everything", str(cell.seed), "--trainer.default_root_dir", str(cell.run_dir)]
+    return args + (["--ckpt_path", str(cell.last_checkpoint)] if resume else []) + extra
+
+
 def cell_command(cell: Cell, extra: list[str]) -> list[str]:
     """The cell's `jedi fit` command; it resumes from last.ckpt when the run has one and has not finished."""
-    command = [sys.executable, "-m", "jedi", "fit"]
-    for config in cell.configs:
-        command += ["--config", str(config)]
-    command += ["--data.game", cell.game, "--seed_everything", str(cell.seed), "--trainer.default_root_dir", str(cell.run_dir)]
-    if resumes(cell):
-        command += ["--ckpt_path", str(cell.last_checkpoint)]
-    return command + extra
+    return [sys.executable, "-m", "jedi", "fit", *fit_arguments(cell, extra, resumes(cell))]
 
 
 def check_extra(extra: list[str]) -> None:

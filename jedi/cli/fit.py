@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 from argparse import ArgumentError
@@ -9,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from jsonargparse import Namespace
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI, SaveConfigCallback
 
@@ -16,11 +18,11 @@ from jedi.agent.agent import Agent
 from jedi.cli.lightning_private import CheckpointHparamsErrors
 from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
 from jedi.cli.print_config import print_config, split_print_config
-from jedi.cli.quiet import quiet_lightning
-from jedi.cli.run_config import WandbOptions, portable, resolve_run_config, seed_value
+from jedi.cli.quiet import DropPrefix, quiet_lightning
+from jedi.cli.run_config import OneDeviceError, WandbOptions, portable, resolve_run_config, seed_value
 from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
-from jedi.datamodules.phases import PhaseError
+from jedi.datamodules.phases import PhaseError, check_phases
 from jedi.datamodules.replay import ReplayError
 from jedi.games import UnknownGameError, num_actions
 from jedi.run.checkpoints import CheckpointError, PeriodicCheckpoint
@@ -47,6 +49,14 @@ def set_cpu_threads() -> None:
     """Without CUDA, set torch's thread count to `cpu_threads()` (Lightning leaves it alone)."""
     if not torch.cuda.is_available():
         torch.set_num_threads(cpu_threads())
+
+
+def resolve_checked_config(cfg: Namespace) -> None:
+    """Fill in the run's values (`resolve_run_config`, which refuses more than one device) and check the phase names:
+    what is rejected before the run directory is created."""
+    resolve_run_config(cfg)
+    if cfg.data.phases is not None:
+        check_phases(cfg.data.phases)
 
 
 class SaveRunConfig(SaveConfigCallback):
@@ -90,6 +100,7 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
             "checkpoint.enable_version_counter": False,
             "periodic_checkpoint.save_top_k": -1, "periodic_checkpoint.every_n_epochs": 50,
             "periodic_checkpoint.filename": "epoch{epoch:04d}", "periodic_checkpoint.auto_insert_metric_name": False,
+            "trainer.devices": 1,  # one device, not Lightning's "auto" (every GPU): `check_one_device`
         })
         parser.link_arguments("seed_everything", "data.seed", compute_fn=seed_value)
         parser.link_arguments("seed_everything", "collector.seed", compute_fn=seed_value)
@@ -115,11 +126,24 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         `fit` locks the run directory first: a second fit on it ends with a one-line error before touching it.
         """
         cfg = self.config[self.subcommand] if self.subcommand else self.config
-        resolve_run_config(cfg)
+        resolve_checked_config(cfg)
         if self.print_config_options is not None:
             print_config(self._parser(self.subcommand), cfg, self.print_config_options)
         if self.subcommand == "fit":
             self.run_lock = lock_run(Path(cfg.trainer.default_root_dir))  # held until this process ends
+
+
+class ConfigChecked(Exception):
+    """Raised by `ConfigCheckCLI` once the config is parsed and resolved."""
+
+
+class ConfigCheckCLI(JediCLI):
+    """A JediCLI that stops once the config is parsed and resolved: nothing built, nothing written."""
+
+    def before_instantiate_classes(self) -> None:
+        """Resolve and check the config (`resolve_checked_config`), then stop."""
+        resolve_checked_config(self.config[self.subcommand])
+        raise ConfigChecked
 
 
 PARSER_KWARGS = {"prog": "jedi", "parser_mode": "omegaconf", "exit_on_error": False, "allow_abbrev": False}
@@ -138,7 +162,7 @@ def resolve_config_args(argv: list[str]) -> list[str]:
     return resolved
 
 
-def make_cli(argv: list[str], run: bool = True) -> JediCLI:
+def make_cli(argv: list[str], run: bool = True, cli_class: type[JediCLI] = JediCLI) -> JediCLI:
     """The CLI over `argv` (`run=False`: no subcommand, only the config parsed and the classes built).
 
     Options are never abbreviated (`--trainer.max_epoch` is an unknown key); parse errors raise ConfigError;
@@ -146,10 +170,23 @@ def make_cli(argv: list[str], run: bool = True) -> JediCLI:
     """
     subcommands = {name: dict(PARSER_KWARGS) for name in JediCLI.subcommands()}  # explicit, whatever jsonargparse passes on
     with quiet_lightning():
-        return JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
+        return cli_class(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
                        save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
                        parser_kwargs=PARSER_KWARGS | subcommands, args=resolve_config_args(argv),
                        auto_configure_optimizers=False, run=run)
+
+
+def check_fit_config(argv: list[str]) -> None:
+    """Parse and resolve `jedi fit ARGS` as the fit does, building and writing nothing; bad input raises what `main`
+    reports (ConfigError, ConfigNotFoundError, CheckpointError, OneDeviceError, PhaseError, UnknownGameError)."""
+    seed_log, quiet = logging.getLogger("lightning.fabric.utilities.seed"), DropPrefix("Seed set to")
+    seed_log.addFilter(quiet)
+    try:
+        make_cli(["fit", *argv], cli_class=ConfigCheckCLI)
+    except ConfigChecked:
+        return
+    finally:
+        seed_log.removeFilter(quiet)
 
 
 def main(argv: list[str]) -> int:
@@ -165,7 +202,7 @@ def main(argv: list[str]) -> int:
     except ConfigError as e:
         print(f"{command}: error: {e}\n{command} --help lists every key", file=sys.stderr)
         return 2
-    except (CheckpointError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
+    except (CheckpointError, OneDeviceError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
         print(f"{command}: error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -12,18 +12,24 @@ from pathlib import Path
 
 from jedi.cli.parse_errors import error_line
 from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
+from jedi.run.compatibility import check_ckpt_exists, check_compatible
 
 
 class CheckpointHparamsErrors:
-    """LightningCLI mixin: a corrupt `--ckpt_path` file, or hyperparameters in it that the config's parser rejects,
-    is a one-line CheckpointError naming the file."""
+    """LightningCLI mixin: a missing or corrupt `--ckpt_path` file, a checkpoint of another game or dynamics plugin,
+    or hyperparameters in it that the config's parser rejects, is a one-line CheckpointError naming the file,
+    raised before anything is created."""
 
     def _parse_ckpt_path(self) -> None:
-        """Read the checkpoint with `load_checkpoint_file` first, then let Lightning merge its hyperparameters."""
+        """Check the checkpoint against the config (`check_compatible`), then let Lightning merge its hyperparameters."""
         subcommand = self.config.get("subcommand")
-        path = self.config[subcommand].get("ckpt_path") if subcommand else None
+        cfg = self.config[subcommand] if subcommand else None
+        path = cfg.get("ckpt_path") if cfg else None
+        if subcommand == "fit":
+            check_ckpt_exists(path)
         if path and Path(path).is_file():
-            load_checkpoint_file(path)
+            dynamics = cfg.model.get("dynamics")
+            check_compatible(path, load_checkpoint_file(path), cfg.data.game, dynamics.class_path if dynamics else None)
         try:
             super()._parse_ckpt_path()
         except ArgumentError as e:

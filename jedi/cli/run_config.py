@@ -47,12 +47,39 @@ def run_dir(cfg: Namespace) -> Path:
     return Path(cfg.trainer.default_root_dir or f"runs/{cfg.data.game}-seed{seed_value(cfg.seed_everything)}")
 
 
+class OneDeviceError(ValueError):
+    """A trainer config that asks for more than one device, node or process."""
+
+
+def device_count(devices: Any) -> int | None:
+    """Devices a `trainer.devices` value asks for: its count, None for every one there is (`auto`, -1)."""
+    if isinstance(devices, str):
+        text = devices.strip()
+        if text in ("auto", "-1"):
+            return None
+        return len([d for d in text.split(",") if d.strip()]) if "," in text else int(text) if text.isdigit() else None
+    if isinstance(devices, (list, tuple)):
+        return len(devices)
+    return None if devices == -1 else int(devices)
+
+
+def check_one_device(trainer: Namespace) -> None:
+    """Refuse, in one line, any trainer that is not one process on one device: a run has one collector and one replay."""
+    strategy = trainer.get("strategy")
+    if device_count(trainer.devices) != 1 or trainer.get("num_nodes", 1) != 1 or strategy not in (None, "auto", "single_device"):
+        given = f"--trainer.devices {trainer.devices}" if device_count(trainer.devices) != 1 else (
+            f"--trainer.num_nodes {trainer.num_nodes}" if trainer.get("num_nodes", 1) != 1 else f"--trainer.strategy {strategy}")
+        raise OneDeviceError(f"{given}: a run trains on one device (--trainer.devices 1, or [N] for GPU N), one collector "
+                          "writing one replay; run several with `jedi ablate` instead")
+
+
 def resolve_run_config(cfg: Namespace) -> None:
     """Fill in, where the config leaves them unset, what the run uses: its directory, checkpoints/ and replay/ in it,
     TensorBoard and CSV loggers in it, atomic checkpoint files; and dataloaders reloaded every epoch (each epoch
     samples from the data collected at its start). `trainer.enable_progress_bar: false` turns the progress display
     inside epochs off (`progress.bar: off`); Lightning's switch stays on for the `progress` callback's summary lines.
     """
+    check_one_device(cfg.trainer)
     root = run_dir(cfg)
     trainer = cfg.trainer
     trainer.default_root_dir = str(root)

@@ -10,12 +10,14 @@ import lightning as L
 from jedi.models.diamond_state import agent_state_dict, is_diamond_agent
 from jedi.models.dynamics import PixelDiffusion
 from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
+from jedi.run.compatibility import check_compatible
 from jedi.training.collector import find_collector
 from jedi.training.evaluation import run_evaluation
 
 
-def model_weights(model: L.LightningModule, checkpoint: dict[str, Any], path: Path) -> dict[str, Any]:
-    """The checkpoint's state dict for `model`: a Lightning checkpoint's, or a DIAMOND agent's mapped onto the pixel plugin."""
+def model_weights(model: L.LightningModule, checkpoint: dict[str, Any], path: Path, game: str) -> dict[str, Any]:
+    """The checkpoint's state dict for `model`: a Lightning checkpoint's (of `game` and the model's dynamics plugin),
+    or a DIAMOND agent's mapped onto the pixel plugin."""
     if is_diamond_agent(checkpoint):
         if not isinstance(model.world_model.dynamics, PixelDiffusion):
             raise CheckpointError(f"{path}: a DIAMOND agent; evaluate it with the pixel_diffusion plugin "
@@ -26,6 +28,7 @@ def model_weights(model: L.LightningModule, checkpoint: dict[str, Any], path: Pa
             raise CheckpointError(f"{path}: not a DIAMOND agent's state dict ({e.args[0]})") from None
     if "state_dict" not in checkpoint:
         raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict) nor a DIAMOND agent")
+    check_compatible(path, checkpoint, game, model.world_model.dynamics.config()["class_path"])
     return checkpoint["state_dict"]
 
 
@@ -69,7 +72,7 @@ class JediTrainer(L.Trainer):
         run_dir = Path(self.default_root_dir)
         path = checkpoint_path(run_dir, ckpt_path)
         checkpoint = load_checkpoint_file(path)
-        weights = model_weights(model, checkpoint, path)
+        weights = model_weights(model, checkpoint, path, datamodule.game)
         try:
             model.load_state_dict(weights)
         except RuntimeError as e:  # parameter names or shapes that are not the config's models

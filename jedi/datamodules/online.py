@@ -111,8 +111,8 @@ class OnlineReplayDataModule(L.LightningDataModule):
         return DataLoader(PhaseBatches(self), batch_size=None, num_workers=0)
 
     def state_dict(self) -> dict[str, Any]:
-        """Replay lengths and fingerprint (after a flush) and the sampler's RNG state."""
-        return {"replay": self.replay.state_dict(), "rng": self.rng.bit_generator.state}
+        """Replay lengths and fingerprint (after a flush), the sampler's RNG state and the game (checked at resume)."""
+        return {"replay": self.replay.state_dict(), "rng": self.rng.bit_generator.state, "game": self.game}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Return the replay and the sampler to a checkpoint's state."""

@@ -108,13 +108,27 @@ def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_ce
 
 def test_a_failed_fit_is_named_with_its_log_and_the_exit_status_is_1(tmp_path):
     out = tmp_path / "grid"
-    argv = ablate_argv(out, variants="jedi", fit_args=["--", "--model.no_such_key", "1"])
-    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    meta = out / "jedi" / "Breakout-seed1" / "replay" / "meta.json"  # a replay of other frames: the fit fails at setup
+    meta.parent.mkdir(parents=True)
+    meta.write_text(json.dumps({"format_version": 1, "frame_shape": [8, 8, 1]}))
+    done = subprocess.run(ablate_argv(out, variants="jedi"), cwd=ROOT, capture_output=True, text=True, timeout=600)
     log = out / "jedi" / "Breakout-seed1" / "fit.log"
     assert done.returncode == 1, done.stderr[-3000:]
     assert f"failed (exit 2): jedi/Breakout-seed1, see {log}" in done.stdout
     assert "1 failed" in done.stdout and done.stdout.rstrip().endswith("jedi ablate: exit status 1")
-    assert "no_such_key" in log.read_text() and "no finished runs to report" in done.stderr
+    assert "does not match the expected" in log.read_text() and "no finished runs to report" in done.stderr
+
+
+@pytest.mark.parametrize("dry_run", [True, False])
+def test_a_bad_config_is_refused_before_any_cell_starts(tmp_path, dry_run):
+    out = tmp_path / "grid"
+    argv = ablate_argv(out, *(["--dry-run"] if dry_run else []), fit_args=["--", "--model.actor_critic.horizn", "5"])
+    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip().splitlines() == ["jedi ablate: error: variant jedi (debug.yaml + the extra arguments): "
+                                                "unknown key 'horizn' in 'model.actor_critic' (did you "
+                                                "mean 'horizon'?)"]
+    assert not out.exists()
 
 
 def parent_pid(pid: int) -> int:
