@@ -113,7 +113,7 @@ def test_print_config_shows_the_run_directory_and_what_lives_in_it_and_creates_n
     assert printed["data"]["replay_dir"] == f"{run}/replay"
     assert [(lg["class_path"].rsplit(".", 1)[1], lg["init_args"]) for lg in trainer["logger"]] == [
         ("TensorBoardLogger", {"save_dir": run, "name": "tensorboard", "version": ""}),
-        ("CSVLogger", {"save_dir": run, "name": "csv", "version": ""})]
+        ("ResumableCSVLogger", {"save_dir": run, "name": "csv", "version": ""})]
     assert [p["class_path"] for p in trainer["plugins"]] == ["jedi.run.checkpoints.AtomicCheckpointIO"]
     assert trainer["reload_dataloaders_every_n_epochs"] == 1
     assert list(tmp_path.iterdir()) == []  # no run directory, no lock
@@ -127,7 +127,7 @@ def test_print_config_is_what_the_run_uses(printed, tmp_path):
     trainer = cli.trainer
     assert trainer.default_root_dir == printed["trainer"]["default_root_dir"]
     assert [(type(lg).__name__, lg.log_dir) for lg in trainer.loggers] == [
-        ("TensorBoardLogger", "runs/Pong-seed7/tensorboard/"), ("CSVLogger", "runs/Pong-seed7/csv/")]
+        ("TensorBoardLogger", "runs/Pong-seed7/tensorboard/"), ("ResumableCSVLogger", "runs/Pong-seed7/csv/")]
     assert type(trainer.strategy.checkpoint_io).__name__ == "AtomicCheckpointIO"
     assert Path(trainer.checkpoint_callback.dirpath) == (tmp_path / printed["checkpoint"]["dirpath"]).resolve()  # made absolute
     assert cli.datamodule.replay_dir == printed["data"]["replay_dir"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import sys
@@ -24,8 +25,9 @@ from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
 from jedi.datamodules.phases import PhaseError, check_phases
 from jedi.datamodules.replay import ReplayError
+from jedi.datamodules.storage import StorageFullError
 from jedi.games import UnknownGameError, num_actions
-from jedi.run.checkpoints import CheckpointError, PeriodicCheckpoint
+from jedi.run.checkpoints import CheckpointError, CheckpointWriteError, PeriodicCheckpoint
 from jedi.run.configs import ConfigNotFoundError, resolve_config
 from jedi.run.lock import RunLockedError, lock_run
 from jedi.training.collector import EnvCollector
@@ -34,6 +36,8 @@ from jedi.training.evaluation import Evaluation
 from jedi.training.progress import Progress
 
 CONFIG_FILE = "config.yaml"
+DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS)  # a write the disk refused: one line, exit 1
+RESUME_HINT = " (the last checkpoint and its replay are intact: make room, then resume with --ckpt_path last)"
 CONFIG_FLAGS = ("--config", "-c")
 
 
@@ -191,7 +195,8 @@ def check_fit_config(argv: list[str]) -> None:
 
 def main(argv: list[str]) -> int:
     """Run `jedi fit|evaluate ARGS`; bad keys and values, configs, checkpoints, games, phases, replays and a locked run
-    end with a one-line error (a parse error adds a line pointing to --help) and exit status 2."""
+    end with a one-line error (a parse error adds a line pointing to --help) and exit status 2; a write the disk
+    refuses (checkpoint, replay, logs) with one naming the file and exit status 1."""
     set_cpu_threads()
     command = f"jedi {argv[0] if argv else 'fit'}"
     try:
@@ -202,7 +207,15 @@ def main(argv: list[str]) -> int:
     except ConfigError as e:
         print(f"{command}: error: {e}\n{command} --help lists every key", file=sys.stderr)
         return 2
+    except (CheckpointWriteError, StorageFullError) as e:
+        print(f"{command}: error: {e}{RESUME_HINT}", file=sys.stderr)
+        return 1
     except (CheckpointError, OneDeviceError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
         print(f"{command}: error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:
+        if e.errno not in DISK_ERRNOS:
+            raise
+        print(f"{command}: error: {e.filename or 'a run file'}: {e.strerror}{RESUME_HINT}", file=sys.stderr)
+        return 1
     return 0

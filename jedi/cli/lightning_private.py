@@ -1,14 +1,23 @@
-"""The one place the project overrides a private Lightning API (tests/test_lightning_private.py breaks if it moves).
+"""The one place the project overrides private Lightning APIs (tests/test_checkpoint_files.py and
+tests/test_csv_resume.py break if they move).
 
-`LightningCLI._parse_ckpt_path` (Lightning >= 2.5.5) reads `--ckpt_path`'s hyperparameters into the config between
-`parse_arguments` and `before_instantiate_classes`; no public hook runs there. pyproject.toml bounds Lightning to
-the tested minor versions.
+- `LightningCLI._parse_ckpt_path` (Lightning >= 2.5.5) reads `--ckpt_path`'s hyperparameters into the config
+  between `parse_arguments` and `before_instantiate_classes`; no public hook runs there.
+- The CSV logger's writer deletes an existing `metrics.csv` when it starts (`_check_log_dir_exists`), so a resumed
+  run would lose every earlier epoch's row; `ResumableCSVLogger` continues the file instead.
+
+pyproject.toml bounds Lightning to the tested minor versions.
 """
 
 from __future__ import annotations
 
+import csv
 from argparse import ArgumentError
 from pathlib import Path
+from typing import Any
+
+from lightning.pytorch.loggers import CSVLogger
+from lightning.pytorch.loggers.csv_logs import ExperimentWriter
 
 from jedi.cli.parse_errors import error_line
 from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
@@ -34,3 +43,41 @@ class CheckpointHparamsErrors:
             super()._parse_ckpt_path()
         except ArgumentError as e:
             raise CheckpointError(f"{path}: its hyperparameters do not fit the config: {error_line(str(e), [])}") from None
+
+
+class ContinuedMetricsWriter(ExperimentWriter):
+    """Lightning's CSV writer, continuing an existing `metrics.csv`: the rows a resumed run logs follow the earlier
+    ones, and the rows of the steps it redoes (logged by a killed run after its last checkpoint) are dropped."""
+
+    def _check_log_dir_exists(self) -> None:
+        """Keep the existing file and its columns (Lightning's deletes it)."""
+        self.redone_dropped = False
+        if self._fs.isfile(self.metrics_file_path):
+            with self._fs.open(self.metrics_file_path, "r", newline="") as f:
+                self.metrics_keys = list(csv.DictReader(f).fieldnames or [])
+
+    def log_metrics(self, metrics_dict: dict[str, Any], step: int | None = None) -> None:
+        """Record metrics; the first call drops the file's rows from its step on (they are being redone)."""
+        if not self.redone_dropped and step is not None and self._fs.isfile(self.metrics_file_path):
+            with self._fs.open(self.metrics_file_path, "r", newline="") as f:
+                rows = list(csv.DictReader(f))
+            kept = [row for row in rows if row.get("step") not in (None, "") and float(row["step"]) < step]
+            if len(kept) < len(rows):
+                with self._fs.open(self.metrics_file_path, "w", newline="") as f:
+                    writer = csv.DictWriter(f, fieldnames=self.metrics_keys)
+                    writer.writeheader()
+                    writer.writerows(kept)
+        self.redone_dropped = True
+        super().log_metrics(metrics_dict, step)
+
+
+class ResumableCSVLogger(CSVLogger):
+    """Lightning's CSVLogger whose `metrics.csv` survives a resume (`ContinuedMetricsWriter`)."""
+
+    @property
+    def experiment(self) -> ContinuedMetricsWriter:
+        """The writer, created on first use."""
+        if self._experiment is None:
+            self._fs.makedirs(self.root_dir, exist_ok=True)
+            self._experiment = ContinuedMetricsWriter(log_dir=self.log_dir)
+        return self._experiment

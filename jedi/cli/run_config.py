@@ -12,7 +12,7 @@ from jsonargparse import Namespace
 from jedi.cli.parse_errors import ConfigError
 
 TENSORBOARD = "lightning.pytorch.loggers.TensorBoardLogger"
-CSV = "lightning.pytorch.loggers.CSVLogger"
+CSV = "jedi.cli.lightning_private.ResumableCSVLogger"  # Lightning's CSVLogger, whose metrics.csv survives a resume
 WANDB = "lightning.pytorch.loggers.WandbLogger"
 CHECKPOINT_IO = "jedi.run.checkpoints.AtomicCheckpointIO"
 

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
-GROWTH_BYTES = 64 * 2**20  # grow the file by about this much at a time
+FIRST_ITEMS = 1024  # a new file's first chunk; each later one doubles the file ...
+GROWTH_BYTES = 64 * 2**20  # ... up to this much at a time
+
+
+class StorageFullError(RuntimeError):
+    """A replay file could not grow (full disk, quota, file-size limit); the message names the file."""
 
 
 class AppendOnlyArray:
@@ -14,6 +20,8 @@ class AppendOnlyArray:
 
     The array has no length of its own: the owner keeps the logical length (and so may ignore a tail
     written after its last checkpoint). Rows below that length are never rewritten by appending.
+    Each chunk's disk space is allocated when the file grows (`posix_fallocate`): a write into a sparse memory
+    map on a full disk kills the process with SIGBUS, an allocation fails with a StorageFullError instead.
     """
 
     def __init__(self, path: Path, dtype: np.dtype | str, item_shape: tuple[int, ...] = ()) -> None:
@@ -21,7 +29,7 @@ class AppendOnlyArray:
         self.dtype = np.dtype(dtype)
         self.item_shape = tuple(item_shape)
         self.item_bytes = self.dtype.itemsize * int(np.prod(self.item_shape, dtype=np.int64))
-        self.chunk = max(1, GROWTH_BYTES // self.item_bytes)
+        self.max_chunk = max(1, GROWTH_BYTES // self.item_bytes)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.path.touch(exist_ok=True)
         self._map: np.memmap | None = None
@@ -40,12 +48,20 @@ class AppendOnlyArray:
         self._map = np.memmap(self.path, self.dtype, "r+", shape=(items, *self.item_shape)) if items else None
 
     def reserve(self, n: int) -> None:
-        """Make room for items [0, n), growing the file (sparsely) in whole chunks."""
+        """Make room for items [0, n): the file doubles (1024 items at first, at most 64 MB at a time), its disk
+        space allocated."""
         if n <= self.capacity:
             return
-        items = -(-n // self.chunk) * self.chunk
-        with self.path.open("r+b") as f:
-            f.truncate(items * self.item_bytes)
+        items = max(n, self.capacity + min(max(self.capacity, FIRST_ITEMS), self.max_chunk))
+        start, size = self.capacity * self.item_bytes, items * self.item_bytes
+        try:
+            with self.path.open("r+b") as f:
+                if hasattr(os, "posix_fallocate"):
+                    os.posix_fallocate(f.fileno(), start, size - start)
+                else:  # macOS: a sparse file, as before
+                    f.truncate(size)
+        except OSError as e:
+            raise StorageFullError(f"{self.path}: cannot grow the replay file to {size / 2**20:.1f} MB ({e.strerror})") from None
         self._remap()
 
     def write(self, start: int, values: np.ndarray) -> None:

@@ -30,6 +30,10 @@ class CheckpointError(RuntimeError):
     """A checkpoint that is missing or cannot be read; the message names the file."""
 
 
+class CheckpointWriteError(CheckpointError):
+    """A checkpoint that could not be written (full disk, quota, file-size limit, read-only directory)."""
+
+
 class AtomicCheckpointIO(TorchCheckpointIO):
     """Writes `path.tmp` in the target's directory, fsyncs and renames, so a crash mid-save never leaves a
     truncated checkpoint (Lightning's default moves a temp file from /tmp, which is a copy across filesystems);
@@ -38,14 +42,20 @@ class AtomicCheckpointIO(TorchCheckpointIO):
     def save_checkpoint(self, checkpoint: dict[str, Any], path: str | Path, storage_options: Any = None) -> None:
         """Save `checkpoint` to `path` atomically."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
             with tmp.open("wb") as f:
                 torch.save(checkpoint, f)
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, path)
+        except (OSError, RuntimeError) as e:  # torch.save raises a RuntimeError while handling the file's OSError
+            error = e if isinstance(e, OSError) else e.__context__
+            if not isinstance(error, OSError):
+                raise
+            raise CheckpointWriteError(f"{path}: cannot write the checkpoint ({error.strerror}); the previous one is "
+                                       "unchanged") from None
         finally:
             tmp.unlink(missing_ok=True)
         directory = os.open(path.parent, os.O_RDONLY)

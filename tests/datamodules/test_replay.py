@@ -1,5 +1,8 @@
 """Episode storage: layout, persistence by lengths + fingerprint, crash safety."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -99,9 +102,40 @@ def test_frame_shape_mismatch_is_refused(tmp_path):
         EpisodeReplay(tmp_path, frame_shape=(84, 84, 3))
 
 
-def test_files_grow_in_chunks_and_stay_sparse(tmp_path):
+def test_files_double_as_they_grow_and_their_space_is_allocated(tmp_path):
     r = EpisodeReplay(tmp_path)
-    fill(r, [5])
-    size = (tmp_path / "frames.u8").stat().st_size
-    assert size >= 6 * 64 * 64 * 3 and size % (64 * 64 * 3) == 0
-    assert (tmp_path / "frames.u8").stat().st_blocks * 512 < size  # only written pages take disk space
+    frame_bytes = 64 * 64 * 3
+    sizes = []
+    for episodes in (1, 35, 82, 82):  # 6, 1791, 5973, 10155 frames
+        fill(r, [5] if episodes == 1 else [50] * episodes)
+        sizes.append((tmp_path / "frames.u8").stat().st_size // frame_bytes)
+    assert sizes == [1024, 2048, 8192, 8192 + (64 << 20) // frame_bytes]  # doubling, then 64 MB at a time
+    stat = (tmp_path / "frames.u8").stat()
+    assert stat.st_blocks * 512 >= stat.st_size  # allocated, not sparse: a full disk fails the growth, not a write
+
+
+GROW_UNDER_LIMIT = """
+import resource, sys
+import subprocess
+import sys
+
+import numpy as np
+from jedi.datamodules.storage import AppendOnlyArray, StorageFullError
+resource.setrlimit(resource.RLIMIT_FSIZE, (2 << 20, 2 << 20))  # files of at most 2 MB
+array = AppendOnlyArray(sys.argv[1], np.uint8, (1024,))
+array.write(0, np.ones((1000, 1024), np.uint8))  # 1 MB of room
+array.write(1000, np.ones((500, 1024), np.uint8))  # 2 MB: fits
+try:
+    array.write(1500, np.ones((600, 1024), np.uint8))  # 4 MB: over the limit
+except StorageFullError as e:
+    print(e)
+print(array.capacity, int(array.read(slice(0, 1500)).min()))
+"""
+
+
+def test_a_file_that_cannot_grow_is_a_one_line_error_and_keeps_its_items(tmp_path):
+    path = tmp_path / "frames.u8"
+    done = subprocess.run([sys.executable, "-c", GROW_UNDER_LIMIT, str(path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    # one line, and the items written before are kept
+    assert done.stdout.splitlines() == [f"{path}: cannot grow the replay file to 4.0 MB (File too large)", "2048 1"]
