@@ -163,14 +163,15 @@ class EnvCollector(L.Callback):
         return steps
 
     def state_dict(self) -> dict[str, Any]:
-        """Env-step count, episodes, RNG, the module policy's seed and state, and the open episode (totals, obs, env)."""
+        """Env-step count, episodes, RNG, the module policy's seed and state, the env (its RNG decides every later
+        reset, also when no episode is open) and the open episode (totals, obs)."""
         policy_state = getattr(self._module_policy, "state_dict", None)
         state = {"env_steps": self.env_steps, "episodes": self.episodes, "rng": self.rng.bit_generator.state,
                  "policy_seed": self._policy_seed, "policy": policy_state() if policy_state else self._pending_policy_state,
-                 "open_episode": None}
+                 "env": None if self.env is None else env_state(self.env), "open_episode": None}
         if self._obs is not None:
             state["open_episode"] = {"return": self._episode_return, "length": self._episode_length,
-                                     "obs": torch.from_numpy(self._obs.copy()), "env": env_state(self.env)}
+                                     "obs": torch.from_numpy(self._obs.copy())}
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -182,9 +183,11 @@ class EnvCollector(L.Callback):
         self._module_policy = None
         self._obs = None
         episode = state["open_episode"]
-        if episode is not None:
+        snapshot = state.get("env") or (episode or {}).get("env")  # checkpoints before the env was kept between episodes
+        if snapshot is not None:
             self._ensure_env()
-            restore_env_state(self.env, episode["env"])
+            restore_env_state(self.env, snapshot)
+        if episode is not None:
             self._obs = episode["obs"].numpy().copy()
             self._episode_return, self._episode_length = float(episode["return"]), int(episode["length"])
 

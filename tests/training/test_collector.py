@@ -98,3 +98,33 @@ def test_a_crash_while_saving_leaves_the_previous_pair_usable(tmp_path, monkeypa
     trainer, module, dm = build(str(tmp_path), max_epochs=3)
     trainer.fit(module, datamodule=dm, ckpt_path=str(last))  # ... and its replay still matches it
     assert dm.replay.n_steps == 120
+
+
+def collect_steps(collector, replay_dir: Path, steps: int) -> EpisodeReplay:
+    """`steps` env steps of random actions (policy seed 0) into a new replay."""
+    from jedi.envs.policy import RandomPolicy
+
+    replay = EpisodeReplay(replay_dir, (32, 32, 3))
+    collector._collect(replay, RandomPolicy(3, seed=0), 0.0, lambda steps_, _: steps_ >= steps, [], [])
+    return replay
+
+
+def test_a_checkpoint_between_episodes_keeps_the_envs_rng(tmp_path):
+    """Saved right after an episode ended (no episode open), the env's RNG still decides every later reset: a
+    resumed collector's episodes start where the uninterrupted one's do (Catch's ball column is drawn at reset)."""
+    from jedi.training.collector import EnvCollector
+
+    def collector() -> EnvCollector:
+        made = EnvCollector(game="Catch", env_kwargs={"size": 32}, budget=1000, seed=7)
+        made._ensure_env()
+        return made
+
+    first = collector()
+    collect_steps(first, tmp_path / "first", 9)  # one whole Catch episode (9 steps): none open at the save
+    assert first._obs is None
+    resumed = collector()
+    resumed.load_state_dict(first.state_dict())
+    went_on, after_resume = collect_steps(first, tmp_path / "a", 45), collect_steps(resumed, tmp_path / "b", 45)
+    columns = [went_on.episode(k)["obs"][0].argmax() for k in range(5)]  # where each episode's ball starts
+    assert len(set(columns)) > 1  # (the check below means something: the columns vary)
+    assert np.array_equal(went_on.frames.read(slice(0, 50)), after_resume.frames.read(slice(0, 50)))
