@@ -7,11 +7,11 @@ append, each resumed with `--ckpt_path last` to its end and compared bit for bit
 Every fit runs on one thread (two-thread CPU reductions differ from run to run by ~1e-9). Kill i is, for i % 5:
 0, inside checkpoint write number k (a half-written temporary file, `kill_points.KillInCheckpointWrite`); 1, inside
 the replay append of env step k (the step's data written, its frame half written, `kill_points.KillInReplayAppend`);
-else SIGKILL of the fit's process group at a random time of the reference run's wall time; k and the times are
-drawn from `--seed`. Compared with the uninterrupted run: the final checkpoint's weights, optimizer and scheduler
-states, loop counters, RNG states, collector, sampler and imagination states; the replay's bytes up to its length;
-scores.json and evaluations.csv (wall-clock fields aside). Prints a table and `--json` writes it; exit status 1
-when a resume failed or a run differs.
+else SIGKILL of the fit's process group at a random time of the reference run (for i % 5 == 2 anywhere, start-up
+included; else after its start-up); k and the times are drawn from `--seed`. Compared with the uninterrupted run:
+the final checkpoint's weights, optimizer and scheduler states, loop counters, RNG states, collector, sampler and
+imagination states; the replay's bytes up to its length; scores.json and evaluations.csv (wall-clock fields
+aside). Prints a table and `--json` writes it; exit status 1 when a resume failed or a run differs.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ EVALUATION = ["--evaluation.episodes", "2", "--evaluation.num_envs", "2", "--eva
 CHECKPOINT_KEYS = ("epoch", "global_step", "state_dict", "optimizer_states", "lr_schedulers", "loops", "rng",
                    "imagination", "OnlineReplayDataModule")
 CLOCK_FIELDS = {"train_s", "time_s", "wall_s"}  # wall-clock values: never equal between two runs
+POLL_S = 0.02
 
 
 @dataclass
@@ -65,20 +66,24 @@ def fit_env() -> dict[str, str]:
     return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": path, "PYTHONUNBUFFERED": "1"}
 
 
-def run_fit(command: list[str], log: Path, kill_after_s: float | None = None) -> tuple[int, bool, float]:
+def run_fit(command: list[str], log: Path, kill_after_s: float | None = None,
+            watch: Path | None = None) -> tuple[int, float, float | None]:
     """Run the fit, its output appended to `log`; SIGKILL its process group after `kill_after_s` if still running.
-    Returns (exit status, whether it was killed by us, wall seconds)."""
-    t0 = time.monotonic()
+    Returns (exit status, wall seconds, seconds until `watch` existed or None)."""
+    t0, seen = time.monotonic(), None
     with log.open("a") as out:
         process = subprocess.Popen(command, cwd=ROOT, env=fit_env(), stdout=out, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, start_new_session=True)
-        try:
-            process.wait(kill_after_s)
-            return process.returncode, False, time.monotonic() - t0
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
-            return process.returncode, True, time.monotonic() - t0
+        while process.poll() is None:
+            now = time.monotonic() - t0
+            if watch is not None and seen is None and watch.exists():
+                seen = now
+            if kill_after_s is not None and now >= kill_after_s:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+                break
+            time.sleep(POLL_S)
+    return process.returncode, time.monotonic() - t0, seen
 
 
 def last_epoch(run: Path) -> int | None:
@@ -147,8 +152,10 @@ def differences(reference: dict[str, Any], state: dict[str, Any]) -> list[str]:
     return out
 
 
-def kill_points(kills: int, seed: int, epochs: int, steps: int, wall_s: float) -> list[tuple[str, list[str], float | None]]:
-    """(description, extra fit arguments, kill time) of each trial, drawn from `seed`."""
+def kill_points(kills: int, seed: int, epochs: int, steps: int, wall_s: float,
+                started_s: float) -> list[tuple[str, list[str], float | None]]:
+    """(description, extra fit arguments, kill time) of each trial, drawn from `seed`: random times anywhere in
+    the reference run's wall time for i % 5 == 2, after its start-up (`started_s`, its config.yaml written) else."""
     rng = np.random.default_rng(seed)
     points = []
     for i in range(kills):
@@ -161,7 +168,7 @@ def kill_points(kills: int, seed: int, epochs: int, steps: int, wall_s: float) -
             callback = [{"class_path": "kill_points.KillInReplayAppend", "init_args": {"at_step": k}}]
             points.append((f"inside replay append {k}", ["--trainer.callbacks", json.dumps(callback)], None))
         else:
-            t = float(rng.uniform(0.5, 0.97 * wall_s))
+            t = float(rng.uniform(0.5 if i % 5 == 2 else started_s, 0.97 * wall_s))
             points.append((f"at {t:.1f} s", [], t))
     return points
 
@@ -172,7 +179,7 @@ def trial(out: Path, index: int, point: tuple[str, list[str], float | None], arg
     description, extra, kill_after = point
     run = out / f"kill{index:02d}"
     log = out / f"kill{index:02d}.log"
-    rc, killed_by_us, _ = run_fit(fit_command(run, args.config, args.epochs, extra), log, kill_after)
+    rc, _, _ = run_fit(fit_command(run, args.config, args.epochs, extra), log, kill_after)
     kill = Kill(description)
     if rc == 0:
         kill.landed = "finished before the kill"
@@ -218,14 +225,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    rc, _, wall_s = run_fit(fit_command(args.out / "reference", args.config, args.epochs, []), args.out / "reference.log")
+    ref = args.out / "reference"
+    rc, wall_s, started_s = run_fit(fit_command(ref, args.config, args.epochs, []), args.out / "reference.log",
+                                    watch=ref / "config.yaml")
     if rc != 0:
         print(f"kill_soak: the reference run failed (exit {rc}), see {args.out / 'reference.log'}", file=sys.stderr)
         return 2
-    reference = final_state(args.out / "reference")
-    print(f"reference run: {wall_s:.1f} s", flush=True)
+    reference = final_state(ref)
+    print(f"reference run: {wall_s:.1f} s ({started_s:.1f} s start-up)", flush=True)
     kills = []
-    for i, point in enumerate(kill_points(args.kills, args.seed, args.epochs, args.steps, wall_s)):
+    for i, point in enumerate(kill_points(args.kills, args.seed, args.epochs, args.steps, wall_s, started_s or 0.5)):
         kills.append(trial(args.out, i, point, args, reference))
         print(f"kill {i}: {point[0]}, {kills[-1].landed}: resumed {kills[-1].resumed}, bit-exact {kills[-1].bit_exact}",
               flush=True)
@@ -235,8 +244,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{time.monotonic() - t0:.0f} s")
     if args.json:
         args.json.write_text(json.dumps({"kills": [asdict(k) for k in kills], "bit_exact": exact,
-                                         "resumed": sum(k.resumed for k in kills), "reference_s": round(wall_s, 1)},
-                                        indent=1) + "\n")
+                                         "resumed": sum(k.resumed for k in kills), "reference_s": round(wall_s, 1),
+                                         "start_up_s": round(started_s or 0.0, 1)}, indent=1) + "\n")
     return 0 if exact == len(kills) else 1
 
 
