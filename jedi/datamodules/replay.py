@@ -21,6 +21,7 @@ from jedi.datamodules.storage import AppendOnlyArray
 FORMAT_VERSION = 1
 STEP_FIELDS = {"action": np.int64, "reward": np.float32, "terminated": np.bool_, "truncated": np.bool_}
 FINGERPRINT_TAIL = 256  # items of each array hashed to recognise the data a checkpoint saw
+CRC_ITEMS = 4096  # items of an array read at a time by the whole-file checksum
 
 
 class ReplayError(RuntimeError):
@@ -42,6 +43,7 @@ class EpisodeReplay:
         self.n_episodes = 0
         self._starts = np.zeros(0, dtype=np.int64)  # (n_episodes,) in-memory copy of episode_starts
         self._open = False  # whether the last episode can still take steps
+        self._crc = {name: (0, 0) for name in self._arrays()}  # per array: (items checksummed, CRC-32 of them)
 
     def _check_meta(self) -> None:
         """Write the format description, or check an existing one matches this replay's frame shape."""
@@ -53,6 +55,26 @@ class EpisodeReplay:
                 raise ReplayError(f"{path}: replay format {found} does not match the expected {meta}")
         else:
             path.write_text(json.dumps(meta) + "\n")
+
+    def _arrays(self) -> dict[str, AppendOnlyArray]:
+        """Every array by name (its file's stem)."""
+        return {"frames": self.frames, "episode_starts": self.starts, **self.steps}
+
+    def _lengths(self, n_steps: int, n_episodes: int) -> dict[str, int]:
+        """Items of each array at the given replay lengths."""
+        return {"frames": n_steps + n_episodes, "episode_starts": n_episodes} | {name: n_steps for name in self.steps}
+
+    def _checksums(self, n_steps: int, n_episodes: int) -> dict[str, int]:
+        """CRC-32 of every array up to the given lengths, extending the ones kept from the last save or load."""
+        crcs = {}
+        for name, n in self._lengths(n_steps, n_episodes).items():
+            array = self._arrays()[name]
+            done, crc = self._crc[name] if self._crc[name][0] <= n else (0, 0)
+            for start in range(done, n, CRC_ITEMS):
+                crc = zlib.crc32(array.read(slice(start, min(n, start + CRC_ITEMS))).tobytes(), crc)
+            self._crc[name] = (n, crc)
+            crcs[name] = crc
+        return crcs
 
     @property
     def n_frames(self) -> int:
@@ -118,19 +140,33 @@ class EpisodeReplay:
             array.flush()
 
     def state_dict(self) -> dict[str, Any]:
-        """Flush, then the lengths and fingerprint a checkpoint stores (a few bytes, no frames)."""
+        """Flush, then what a checkpoint stores (a few hundred bytes, no frames): the lengths, a fingerprint of the
+        tails and each array's CRC-32 up to its length (extended from the last save's: only new items are read)."""
         self.flush()
         return {"n_steps": self.n_steps, "n_episodes": self.n_episodes, "open": self._open,
-                "fingerprint": self._fingerprint(self.n_steps, self.n_episodes)}
+                "fingerprint": self._fingerprint(self.n_steps, self.n_episodes),
+                "crc": self._checksums(self.n_steps, self.n_episodes)}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Return to a checkpoint's lengths; whatever was appended after it is ignored and overwritten later."""
+        """Return to a checkpoint's lengths; whatever was appended after it is ignored and overwritten later.
+
+        The whole replay up to those lengths is read once and checked against the checkpoint's CRCs (about a second
+        for 100k steps of frames): a corrupted file is an error naming it, not silent training on wrong data.
+        """
         n_steps, n_episodes = int(state["n_steps"]), int(state["n_episodes"])
         if self._fingerprint(n_steps, n_episodes) != state["fingerprint"]:
             raise ReplayError(
                 f"{self.directory}: the replay no longer holds the data this checkpoint saw "
                 "(was it overwritten by a run resumed from an earlier checkpoint?)"
             )
+        self._crc = {name: (0, 0) for name in self._arrays()}
+        if "crc" in state:  # (checkpoints written before the CRCs were kept have only the fingerprint)
+            found = self._checksums(n_steps, n_episodes)
+            bad = [name for name, crc in state["crc"].items() if found[name] != crc]
+            if bad:
+                path = self._arrays()[bad[0]].path
+                raise ReplayError(f"{path}: corrupted: its first {self._lengths(n_steps, n_episodes)[bad[0]]} items do "
+                                  "not match the checkpoint's checksum")
         self.n_steps, self.n_episodes = n_steps, n_episodes
         self._starts = self.starts.read(slice(0, n_episodes)) if n_episodes else np.zeros(0, dtype=np.int64)
         self._open = bool(state["open"])

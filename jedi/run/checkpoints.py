@@ -54,7 +54,7 @@ class AtomicCheckpointIO(TorchCheckpointIO):
             error = e if isinstance(e, OSError) else e.__context__
             if not isinstance(error, OSError):
                 raise
-            raise CheckpointWriteError(f"{path}: cannot write the checkpoint ({error.strerror}); the previous one is "
+            raise CheckpointWriteError(f"{path}: cannot write the checkpoint ({error.strerror or error}); the previous one is "
                                        "unchanged") from None
         finally:
             tmp.unlink(missing_ok=True)

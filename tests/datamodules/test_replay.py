@@ -49,7 +49,7 @@ def test_state_dict_is_small_and_round_trips(tmp_path):
     r = EpisodeReplay(tmp_path)
     fill(r, [40, 60, 7], close_last=False)
     state = r.state_dict()
-    assert set(state) == {"n_steps", "n_episodes", "open", "fingerprint"}
+    assert set(state) == {"n_steps", "n_episodes", "open", "fingerprint", "crc"}
     reopened = EpisodeReplay(tmp_path)
     reopened.load_state_dict(state)
     assert reopened.n_steps == 107 and reopened.n_episodes == 3
@@ -94,6 +94,34 @@ def test_missing_or_truncated_files_are_refused(tmp_path):
     (tmp_path / "frames.u8").write_bytes(b"")
     with pytest.raises(ReplayError, match="frames.u8 holds 0 items"):
         EpisodeReplay(tmp_path).load_state_dict(state)
+
+
+@pytest.mark.parametrize(("name", "offset"), [("frames.u8", 64 * 64 * 3 * 3 + 5), ("action.bin", 8 * 2)])
+def test_a_flipped_bit_older_than_the_fingerprinted_tail_is_refused_naming_the_file(tmp_path, name, offset):
+    r = EpisodeReplay(tmp_path)
+    fill(r, [200, 200])  # 402 frames and 400 steps: frame 3 and step 2 are older than the tails the fingerprint hashes
+    state = r.state_dict()
+    r.flush()
+    with (tmp_path / name).open("r+b") as f:
+        f.seek(offset)
+        byte = f.read(1)[0]
+        f.seek(offset)
+        f.write(bytes([byte ^ 1]))
+    n = 402 if name == "frames.u8" else 400
+    with pytest.raises(ReplayError, match=f"{name}: corrupted: its first {n} items do not match the checkpoint's checksum"):
+        EpisodeReplay(tmp_path).load_state_dict(state)
+
+
+def test_the_checksums_extend_from_the_last_save(tmp_path):
+    """Saving after more steps gives the CRC of the whole data, as a fresh replay computes it from scratch."""
+    r = EpisodeReplay(tmp_path)
+    fill(r, [200] * 20)
+    r.state_dict()
+    fill(r, [200] * 10, base=20)
+    extended = r.state_dict()["crc"]
+    fresh = EpisodeReplay(tmp_path)
+    fresh.load_state_dict(r.state_dict())  # recomputes every CRC from item 0
+    assert fresh.state_dict()["crc"] == extended
 
 
 def test_frame_shape_mismatch_is_refused(tmp_path):

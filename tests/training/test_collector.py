@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from jedi.datamodules.replay import EpisodeReplay
-from jedi.run.checkpoints import load_checkpoint_file
+from jedi.run.checkpoints import CheckpointWriteError, load_checkpoint_file
 
 from .collect_run import BUDGET, build
 
@@ -90,7 +90,7 @@ def test_a_crash_while_saving_leaves_the_previous_pair_usable(tmp_path, monkeypa
 
     trainer, module, dm = build(str(tmp_path), max_epochs=3)
     monkeypatch.setattr(torch, "save", crash)
-    with pytest.raises(OSError, match="killed while saving"):
+    with pytest.raises(CheckpointWriteError, match=r"\.ckpt: cannot write the checkpoint \(killed while saving\)"):
         trainer.fit(module, datamodule=dm, ckpt_path=str(last))  # collects epoch 2, crashes saving it
     monkeypatch.undo()
     assert last.read_bytes() == good  # the previous checkpoint is untouched ...
