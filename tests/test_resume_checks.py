@@ -52,3 +52,13 @@ def test_evaluate_by_name_checks_the_plugin_too(tiny_run):
                 "--ckpt_path", "last", "--episodes", "1", check=False, env=ONE_THREAD)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "a checkpoint of the LatentDiffusion dynamics plugin, the config's is PixelDiffusion" in done.stderr
+
+
+def test_ckpt_path_last_is_checked_too(tiny_run):
+    before = snapshot(tiny_run)
+    done = jedi("fit", "--config", str(TINY), "--data.game", "Breakout", "--trainer.default_root_dir", str(tiny_run),
+                "--ckpt_path", "last", check=False, env=ONE_THREAD)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    last = tiny_run / "checkpoints" / "last.ckpt"
+    assert done.stderr.splitlines()[-1] == f"jedi fit: error: {last}: a checkpoint of Catch, the config trains Breakout"
+    assert snapshot(tiny_run) == before

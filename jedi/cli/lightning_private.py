@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import csv
 from argparse import ArgumentError
-from pathlib import Path
 from typing import Any
 
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.loggers.csv_logs import ExperimentWriter
 
 from jedi.cli.parse_errors import error_line
-from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
+from jedi.cli.run_config import run_dir
+from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
 from jedi.run.compatibility import check_ckpt_exists, check_compatible
 
 
@@ -36,9 +36,10 @@ class CheckpointHparamsErrors:
         path = cfg.get("ckpt_path") if cfg else None
         if subcommand == "fit":
             check_ckpt_exists(path)
-        if path and Path(path).is_file():
+        file = checkpoint_path(run_dir(cfg), path) if path else None  # `last`: the run's last.ckpt, as Lightning finds it
+        if file is not None and file.is_file():
             dynamics = cfg.model.get("dynamics")
-            check_compatible(path, load_checkpoint_file(path), cfg.data.game, dynamics.class_path if dynamics else None)
+            check_compatible(file, load_checkpoint_file(file), cfg.data.game, dynamics.class_path if dynamics else None)
         try:
             super()._parse_ckpt_path()
         except ArgumentError as e:
