@@ -1,0 +1,118 @@
+"""Load test of `jedi ablate`: more cells than slots, one cell's fit killed mid-run, every cell finished exactly once.
+
+    python tools/ablate_load.py --launcher local              # 12 tiny Catch cells, --max-parallel 2
+    python tools/ablate_load.py --launcher ray --json ray.json
+
+The grid is seeds 1..`--cells` of tests/training/tiny_catch.yaml (2 epochs, a 2-episode final evaluation). Once a
+cell has written its first `last.ckpt`, its `jedi fit` (local) or the Ray worker running it (ray) is SIGKILLed.
+Ray retries the lost task from the cell's checkpoint; the local launcher marks the cell failed, and the same
+`jedi ablate` command run again resumes it and skips the finished cells. Checked: every cell wrote scores.json;
+each cell's fit.log holds one fresh start, the killed cell's also one resume (so nothing ran twice); the last
+sweep's summary counts every cell done. (Its report is refused: `jedi report` scores Atari games, and a Catch grid
+has none.) Prints the figures (and `--json` writes them); exit status 1 when a check fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "tests" / "training" / "tiny_catch.yaml"
+FIT_ARGS = ["--trainer.max_epochs", "2", "--evaluation.episodes", "2", "--evaluation.num_envs", "2"]
+
+
+def ablate_command(out: Path, cells: int, launcher: str) -> list[str]:
+    """The grid's `jedi ablate` command."""
+    slots = ["--max-parallel", "2"] if launcher == "local" else ["--cpus-per-cell", "1", "--max-retries", "2"]
+    return [sys.executable, "-m", "jedi", "ablate", "--variants", "jedi", "--games", "Catch", "--seeds", f"1-{cells}",
+            "--base", str(TINY), "--out", str(out), "--launcher", launcher, *slots, "--", *FIT_ARGS]
+
+
+def fit_pids(run: Path) -> list[int]:
+    """Pids of the `jedi fit` processes whose command line names `run`."""
+    pids = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            args = (proc / "cmdline").read_bytes().decode(errors="replace").split("\0")
+        except OSError:
+            continue
+        if "fit" in args and str(run) in args:
+            pids.append(int(proc.name))
+    return pids
+
+
+def parent(pid: int) -> int:
+    """The parent pid of `pid` (field 4 of /proc/PID/stat)."""
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+
+
+def kill_one_cell(out: Path, cells: int, launcher: str, sweep: subprocess.Popen) -> Path | None:
+    """Wait for a cell with a last.ckpt and a running fit, then SIGKILL its fit (local) or its Ray worker (ray)."""
+    while sweep.poll() is None:
+        for seed in range(1, cells + 1):
+            run = out / "jedi" / f"Catch-seed{seed}"
+            pids = fit_pids(run)
+            if (run / "checkpoints" / "last.ckpt").exists() and not (run / "scores.json").exists() and pids:
+                os.kill(pids[0] if launcher == "local" else parent(pids[0]), signal.SIGKILL)
+                return run
+        time.sleep(0.1)
+    return None
+
+
+def headers(run: Path) -> list[str]:
+    """The launcher's header lines in the cell's fit.log, one per start of its fit."""
+    return [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the grid with one kill, rerun it if the launcher is local, check and print the figures."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--launcher", choices=("local", "ray"), default="local")
+    p.add_argument("--cells", type=int, default=12, help="cells (seeds 1..N) (default: %(default)s)")
+    p.add_argument("--out", type=Path, default=Path("runs/ablate_load"), help="the grid (default: %(default)s)")
+    p.add_argument("--json", type=Path, help="also write the figures here")
+    args = p.parse_args(argv)
+    out = args.out.resolve()
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
+    t0 = time.monotonic()
+    sweep = subprocess.Popen(ablate_command(out, args.cells, args.launcher), cwd=ROOT, env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    killed = kill_one_cell(out, args.cells, args.launcher, sweep)
+    first_out, _ = sweep.communicate()
+    first = {"exit": sweep.returncode, "wall_s": round(time.monotonic() - t0, 1)}
+    rerun, last_out = None, first_out
+    if args.launcher == "local":
+        t1 = time.monotonic()
+        again = subprocess.run(ablate_command(out, args.cells, args.launcher), cwd=ROOT, env=env, capture_output=True,
+                               text=True)
+        rerun, last_out = {"exit": again.returncode, "wall_s": round(time.monotonic() - t1, 1)}, again.stdout
+    runs = [out / "jedi" / f"Catch-seed{seed}" for seed in range(1, args.cells + 1)]
+    starts = {run.name: headers(run) for run in runs}
+    summary = [line for line in last_out.splitlines() if line.startswith(f"jedi ablate: {args.cells} cells:")]
+    figures = {
+        "launcher": args.launcher, "cells": args.cells, "killed": killed.name if killed else None,
+        "first_sweep": first, "rerun": rerun,
+        "finished": sum((run / "scores.json").is_file() for run in runs),
+        "fresh_starts": {name: sum("fresh start" in h for h in hs) for name, hs in starts.items()},
+        "resumes": {name: sum("resume" in h for h in hs) for name, hs in starts.items() if any("resume" in h for h in hs)},
+        "summary": summary[-1] if summary else None,
+    }
+    ok = (killed is not None and figures["finished"] == args.cells and f"{args.cells} done" in (figures["summary"] or "")
+          and all(n == 1 for n in figures["fresh_starts"].values()) and figures["resumes"] == {killed.name: 1})
+    print(json.dumps(figures, indent=1))
+    if not ok:
+        print(first_out[-3000:], file=sys.stderr)
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=1) + "\n")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
