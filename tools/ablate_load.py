@@ -35,15 +35,15 @@ def ablate_command(out: Path, cells: int, launcher: str) -> list[str]:
             "--base", str(TINY), "--out", str(out), "--launcher", launcher, *slots, "--", *FIT_ARGS]
 
 
-def fit_pids(run: Path) -> list[int]:
-    """Pids of the `jedi fit` processes whose command line names `run`."""
+def fit_pids(path: Path) -> list[int]:
+    """Pids of the `jedi fit` processes whose command line names `path` or a path under it (Linux: /proc)."""
     pids = []
     for proc in Path("/proc").glob("[0-9]*"):
         try:
             args = (proc / "cmdline").read_bytes().decode(errors="replace").split("\0")
         except OSError:
             continue
-        if "fit" in args and str(run) in args:
+        if "fit" in args and any(a == str(path) or a.startswith(f"{path}/") for a in args):
             pids.append(int(proc.name))
     return pids
 

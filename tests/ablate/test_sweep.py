@@ -13,6 +13,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tools"))
+
+from ablate_load import fit_pids, parent  # noqa: E402  (the fits of a grid, found through /proc)
+
 HERE = Path(__file__).parent
 FIT_ARGS = ["--", "--trainer.max_epochs", "1", "--evaluation.episodes", "1", "--evaluation.num_envs", "1"]
 # Two epochs for the interrupted sweep: after the first last.ckpt a whole epoch is left, so Ctrl-C lands mid-run
@@ -44,19 +48,6 @@ def fit_headers(run: Path) -> list[str]:
     return [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
 
 
-def fits_running_in(out: Path) -> list[int]:
-    """Pids of the `jedi fit` processes whose command line names `out` or a path under it (the grid's or a cell's fits)."""
-    pids = []
-    for proc in Path("/proc").glob("[0-9]*"):
-        try:
-            args = (proc / "cmdline").read_bytes().decode(errors="replace").split("\0")
-        except OSError:
-            continue
-        if "fit" in args and any(a == str(out) or a.startswith(f"{out}/") for a in args):
-            pids.append(int(proc.name))
-    return pids
-
-
 def assert_finished_with_their_methods(out: Path, epochs: int = 1) -> None:
     """Both cells wrote scores.json with their variant's method, after 200 env steps then 50 per further epoch."""
     steps = 200 + 50 * (epochs - 1)
@@ -86,13 +77,13 @@ def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_ce
     while not (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
     assert (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None, "no epoch finished in 15 minutes"
-    assert len(fits_running_in(out)) >= 2, "both cells should be running"
+    assert len(fit_pids(out)) >= 2, "both cells should be running"
     sweep.send_signal(signal.SIGINT)  # Ctrl-C: the evaluation after the epoch has not finished yet
     stdout, stderr = sweep.communicate(timeout=120)
     assert sweep.returncode == 130, stderr[-3000:]
     assert "failed (interrupted)" in stdout and "jedi ablate: exit status 130" in stdout
     assert "run the same command again to resume" in stderr
-    assert not fits_running_in(out) and not (jedi_run / "scores.json").exists()
+    assert not fit_pids(out) and not (jedi_run / "scores.json").exists()
 
     done = ablate(out, fit_args=TWO_EPOCHS)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -131,11 +122,6 @@ def test_a_bad_config_is_refused_before_any_cell_starts(tmp_path, dry_run):
     assert not out.exists()
 
 
-def parent_pid(pid: int) -> int:
-    """The parent of process `pid` (field 4 of /proc/PID/stat)."""
-    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
 def test_a_ray_sweep_retries_a_lost_workers_cell_from_its_last_checkpoint_then_skips_finished_cells(tmp_path):
     pytest.importorskip("ray")
@@ -148,9 +134,9 @@ def test_a_ray_sweep_retries_a_lost_workers_cell_from_its_last_checkpoint_then_s
     deadline = time.monotonic() + 900
     while not (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
-    fits = fits_running_in(jedi_run)
+    fits = fit_pids(jedi_run)
     assert len(fits) == 1 and sweep.poll() is None, "the jedi cell should be running after its first epoch"
-    worker = parent_pid(fits[0])  # the Ray worker running the cell's task
+    worker = parent(fits[0])  # the Ray worker running the cell's task
     os.kill(worker, signal.SIGKILL)  # the node loses the worker; Ray retries the task on another
     stdout, stderr = sweep.communicate(timeout=900)
     assert sweep.returncode == 0, stderr[-3000:]
