@@ -2,7 +2,7 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 25                  # ~58 min on a 2-core Intel Xeon @ 2.0 GHz (docs/catch.md)
+  max_epochs: 25                  # ~21 min on a 2-core Intel Xeon @ 2.60GHz (docs/catch.md)
   accelerator: auto
   devices: 1
   default_root_dir: null
@@ -31,7 +31,7 @@ model:
   actor_critic:
     lstm_dim: 128
     horizon: 10
-    entropy_weight: 0.01
+    entropy_weight: 0.03          # the paper: 0.001; 0.01 let the policy collapse on one seed in five (docs/catch.md)
     optim: {lr: 1.0e-3, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
   budget: 2900                    # 500 random steps, then 100 per epoch

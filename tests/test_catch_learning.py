@@ -1,4 +1,4 @@
-"""JEDI learns Catch (slow: ~58 minutes on 2 CPU cores): configs/catch.yaml as committed, as a user runs it.
+"""JEDI learns Catch (slow: ~21 minutes on 2 CPU cores): configs/catch.yaml as committed, as a user runs it.
 
 The seed is 1 unless JEDI_CATCH_SEED names another (docs/catch.md: every seed tried clears the bar).
 """
