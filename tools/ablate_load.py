@@ -1,15 +1,15 @@
 """Load test of `jedi ablate`: more cells than slots, one cell's fit killed mid-run, every cell finished exactly once.
 
-    python tools/ablate_load.py --launcher local              # 12 tiny Catch cells, --max-parallel 2
+    python tools/ablate_load.py --launcher local              # 12 tiny Atari cells, --max-parallel 2
     python tools/ablate_load.py --launcher ray --json ray.json
 
-The grid is seeds 1..`--cells` of tests/training/tiny_catch.yaml (2 epochs, a 2-episode final evaluation). Once a
-cell has written its first `last.ckpt`, its `jedi fit` (local) or the Ray worker running it (ray) is SIGKILLed.
-Ray retries the lost task from the cell's checkpoint; the local launcher marks the cell failed, and the same
-`jedi ablate` command run again resumes it and skips the finished cells. Checked: every cell wrote scores.json;
-each cell's fit.log holds one fresh start, the killed cell's also one resume (so nothing ran twice); the last
-sweep's summary counts every cell done. (Its report is refused: `jedi report` scores Atari games, and a Catch grid
-has none.) Prints the figures (and `--json` writes them); exit status 1 when a check fails.
+The grid is 6 games (3 Agent-Optimal, 3 Human-Optimal) x `--seeds` seeds of tests/ablate/tiny_atari.yaml (2
+epochs, 120 env steps, a 1-episode final evaluation). Once a cell has written its first `last.ckpt`, its
+`jedi fit` (local) or the Ray worker running it (ray) is SIGKILLed. Ray retries the lost task from the cell's
+checkpoint; the local launcher marks the cell failed, and the same `jedi ablate` command run again resumes it and
+skips the finished cells. Checked: every cell wrote scores.json; each cell's fit.log holds one fresh start, the
+killed cell's also one resume (nothing ran twice); the last sweep's summary counts every cell done; its report
+(`report.json`) scores every cell. Prints the figures (and `--json` writes them); exit status 1 when a check fails.
 """
 
 from __future__ import annotations
@@ -24,15 +24,15 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "tests" / "training" / "tiny_catch.yaml"
-FIT_ARGS = ["--trainer.max_epochs", "2", "--evaluation.episodes", "2", "--evaluation.num_envs", "2"]
+TINY = ROOT / "tests" / "ablate" / "tiny_atari.yaml"  # 2 epochs, 120 env steps, a 1-episode final evaluation
+GAMES = ("Breakout", "Krull", "Assault", "Qbert", "Frostbite", "Seaquest")  # 3 Agent-Optimal, 3 Human-Optimal games
 
 
-def ablate_command(out: Path, cells: int, launcher: str) -> list[str]:
+def ablate_command(out: Path, seeds: int, launcher: str) -> list[str]:
     """The grid's `jedi ablate` command."""
     slots = ["--max-parallel", "2"] if launcher == "local" else ["--cpus-per-cell", "1", "--max-retries", "2"]
-    return [sys.executable, "-m", "jedi", "ablate", "--variants", "jedi", "--games", "Catch", "--seeds", f"1-{cells}",
-            "--base", str(TINY), "--out", str(out), "--launcher", launcher, *slots, "--", *FIT_ARGS]
+    return [sys.executable, "-m", "jedi", "ablate", "--variants", "jedi", "--games", ",".join(GAMES),
+            "--seeds", f"1-{seeds}", "--base", str(TINY), "--out", str(out), "--launcher", launcher, *slots]
 
 
 def fit_pids(path: Path) -> list[int]:
@@ -53,11 +53,10 @@ def parent(pid: int) -> int:
     return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
 
 
-def kill_one_cell(out: Path, cells: int, launcher: str, sweep: subprocess.Popen) -> Path | None:
+def kill_one_cell(runs: list[Path], launcher: str, sweep: subprocess.Popen) -> Path | None:
     """Wait for a cell with a last.ckpt and a running fit, then SIGKILL its fit (local) or its Ray worker (ray)."""
     while sweep.poll() is None:
-        for seed in range(1, cells + 1):
-            run = out / "jedi" / f"Catch-seed{seed}"
+        for run in runs:
             pids = fit_pids(run)
             if (run / "checkpoints" / "last.ckpt").exists() and not (run / "scores.json").exists() and pids:
                 os.kill(pids[0] if launcher == "local" else parent(pids[0]), signal.SIGKILL)
@@ -75,40 +74,41 @@ def main(argv: list[str] | None = None) -> int:
     """Run the grid with one kill, rerun it if the launcher is local, check and print the figures."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--launcher", choices=("local", "ray"), default="local")
-    p.add_argument("--cells", type=int, default=12, help="cells (seeds 1..N) (default: %(default)s)")
+    p.add_argument("--seeds", type=int, default=2, help="seeds per game: 6 x N cells (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("runs/ablate_load"), help="the grid (default: %(default)s)")
     p.add_argument("--json", type=Path, help="also write the figures here")
     args = p.parse_args(argv)
     out = args.out.resolve()
+    runs = [out / "jedi" / f"{game}-seed{seed}" for game in GAMES for seed in range(1, args.seeds + 1)]
+    command = ablate_command(out, args.seeds, args.launcher)
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
     t0 = time.monotonic()
-    sweep = subprocess.Popen(ablate_command(out, args.cells, args.launcher), cwd=ROOT, env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    killed = kill_one_cell(out, args.cells, args.launcher, sweep)
-    first_out, _ = sweep.communicate()
-    first = {"exit": sweep.returncode, "wall_s": round(time.monotonic() - t0, 1)}
-    rerun, last_out = None, first_out
+    sweep = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    killed = kill_one_cell(runs, args.launcher, sweep)
+    last_out, _ = sweep.communicate()
+    sweeps = [{"exit": sweep.returncode, "wall_s": round(time.monotonic() - t0, 1)}]
     if args.launcher == "local":
         t1 = time.monotonic()
-        again = subprocess.run(ablate_command(out, args.cells, args.launcher), cwd=ROOT, env=env, capture_output=True,
-                               text=True)
-        rerun, last_out = {"exit": again.returncode, "wall_s": round(time.monotonic() - t1, 1)}, again.stdout
-    runs = [out / "jedi" / f"Catch-seed{seed}" for seed in range(1, args.cells + 1)]
+        again = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True)
+        sweeps.append({"exit": again.returncode, "wall_s": round(time.monotonic() - t1, 1)})
+        last_out = again.stdout
     starts = {run.name: headers(run) for run in runs}
-    summary = [line for line in last_out.splitlines() if line.startswith(f"jedi ablate: {args.cells} cells:")]
+    summary = [line for line in last_out.splitlines() if line.startswith(f"jedi ablate: {len(runs)} cells:")]
+    report = json.loads((out / "report.json").read_text()) if (out / "report.json").is_file() else {}
     figures = {
-        "launcher": args.launcher, "cells": args.cells, "killed": killed.name if killed else None,
-        "first_sweep": first, "rerun": rerun,
+        "launcher": args.launcher, "cells": len(runs), "killed": killed.name if killed else None, "sweeps": sweeps,
         "finished": sum((run / "scores.json").is_file() for run in runs),
-        "fresh_starts": {name: sum("fresh start" in h for h in hs) for name, hs in starts.items()},
+        "fresh_starts": sum("fresh start" in h for hs in starts.values() for h in hs),
         "resumes": {name: sum("resume" in h for h in hs) for name, hs in starts.items() if any("resume" in h for h in hs)},
         "summary": summary[-1] if summary else None,
+        "report_games": sorted(report.get("games", {})) if isinstance(report.get("games"), dict) else None,
     }
-    ok = (killed is not None and figures["finished"] == args.cells and f"{args.cells} done" in (figures["summary"] or "")
-          and all(n == 1 for n in figures["fresh_starts"].values()) and figures["resumes"] == {killed.name: 1})
+    ok = (killed is not None and figures["finished"] == len(runs) and figures["fresh_starts"] == len(runs)
+          and all(len(hs) == 1 + (name == killed.name) for name, hs in starts.items())
+          and figures["resumes"] == {killed.name: 1} and f"{len(runs)} done" in (figures["summary"] or ""))
     print(json.dumps(figures, indent=1))
     if not ok:
-        print(first_out[-3000:], file=sys.stderr)
+        print(last_out[-3000:], file=sys.stderr)
     if args.json:
         args.json.write_text(json.dumps(figures, indent=1) + "\n")
     return 0 if ok else 1

@@ -43,6 +43,7 @@ class KillInCheckpointWrite(AtomicCheckpointIO):
         buffer = io.BytesIO()
         torch.save(checkpoint, buffer)
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
         with path.with_name(f".{path.name}.tmp-{os.getpid()}").open("wb") as f:
             f.write(buffer.getvalue()[: len(buffer.getvalue()) // 2])
             f.flush()
