@@ -8,8 +8,8 @@ epochs, 120 env steps, a 1-episode final evaluation). Once a cell has written it
 `jedi fit` (local) or the Ray worker running it (ray) is SIGKILLed. Ray retries the lost task from the cell's
 checkpoint; the local launcher marks the cell failed, and the same `jedi ablate` command run again resumes it and
 skips the finished cells. Checked: every cell wrote scores.json; each cell's fit.log holds one fresh start, the
-killed cell's also one resume (nothing ran twice); the last sweep's summary counts every cell done; its report
-(`report.json`) scores every cell. Prints the figures (and `--json` writes them); exit status 1 when a check fails.
+killed cell's also one resume (nothing ran twice); the last sweep's summary has no failed cell; its report
+(`report.json`) scores every cell's run. Prints the figures (and `--json` writes them); exit status 1 when a check fails.
 """
 
 from __future__ import annotations
@@ -101,11 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         "fresh_starts": sum("fresh start" in h for hs in starts.values() for h in hs),
         "resumes": {name: sum("resume" in h for h in hs) for name, hs in starts.items() if any("resume" in h for h in hs)},
         "summary": summary[-1] if summary else None,
-        "report_games": sorted(report.get("games", {})) if isinstance(report.get("games"), dict) else None,
+        "report_runs": report.get("methods", {}).get("JEDI", {}).get("all", {}).get("n_runs"),
     }
     ok = (killed is not None and figures["finished"] == len(runs) and figures["fresh_starts"] == len(runs)
           and all(len(hs) == 1 + (name == killed.name) for name, hs in starts.items())
-          and figures["resumes"] == {killed.name: 1} and f"{len(runs)} done" in (figures["summary"] or ""))
+          and figures["resumes"] == {killed.name: 1} and figures["report_runs"] == len(runs)
+          and "0 failed" in (figures["summary"] or ""))
     print(json.dumps(figures, indent=1))
     if not ok:
         print(last_out[-3000:], file=sys.stderr)
