@@ -15,6 +15,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 
 import kill_soak  # noqa: E402
 
+from jedi.datamodules.replay import ReplayError  # noqa: E402
+
 
 @pytest.fixture(scope="module")
 def soak(tmp_path_factory) -> tuple[Path, dict]:
@@ -48,4 +50,5 @@ def test_the_comparison_sees_one_changed_bit_in_a_weight_and_in_a_frame(soak, tm
     first = frames.read_bytes()[0]
     with frames.open("r+b") as f:
         f.write(bytes([first ^ 1]))  # one bit of the first frame (older than the tail the replay's fingerprint hashes)
-    assert kill_soak.differences(reference, kill_soak.final_state(run))[-1] == "replay.frames"
+    with pytest.raises(ReplayError, match="frames.u8: corrupted"):  # the replay's checksums refuse it first
+        kill_soak.final_state(run)

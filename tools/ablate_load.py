@@ -3,7 +3,7 @@
     python tools/ablate_load.py --launcher local              # 12 tiny Atari cells, --max-parallel 2
     python tools/ablate_load.py --launcher ray --json ray.json
 
-The grid is 6 games (3 Agent-Optimal, 3 Human-Optimal) x `--seeds` seeds of tests/ablate/tiny_atari.yaml (2
+The grid is 6 games (3 Agent-Optimal, 3 Human-Optimal) x `--seeds` seeds of tests/training/tiny_atari.yaml (2
 epochs, 120 env steps, a 1-episode final evaluation). Once a cell has written its first `last.ckpt`, its
 `jedi fit` (local) or the Ray worker running it (ray) is SIGKILLed. Ray retries the lost task from the cell's
 checkpoint; the local launcher marks the cell failed, and the same `jedi ablate` command run again resumes it and
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "tests" / "ablate" / "tiny_atari.yaml"  # 2 epochs, 120 env steps, a 1-episode final evaluation
+TINY = ROOT / "tests" / "training" / "tiny_atari.yaml"  # 2 epochs, 120 env steps, a 1-episode final evaluation
 GAMES = ("Breakout", "Krull", "Assault", "Qbert", "Frostbite", "Seaquest")  # 3 Agent-Optimal, 3 Human-Optimal games
 
 

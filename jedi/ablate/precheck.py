@@ -1,27 +1,27 @@
-"""Every variant's `jedi fit` config parsed before any cell starts: a typo is one line, not one failure per cell."""
+"""Every variant's `jedi fit` config checked before any cell starts: a typo is one line, not one failure per cell."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 from jedi.ablate.grid import Cell, GridError, fit_arguments
+
+FIT_ERROR = "jedi fit: error: "
 
 
 def check_cell_configs(cells: list[Cell], extra: list[str]) -> None:
-    """Parse each variant's configs + the extra arguments as its first cell's fit would (nothing built or written);
-    the first rejected one is a GridError naming the variant and the configs."""
-    from jedi.cli.fit import check_fit_config  # Lightning and torch: imported only when a grid is about to start
-    from jedi.cli.parse_errors import ConfigError
-    from jedi.cli.run_config import OneDeviceError
-    from jedi.datamodules.phases import PhaseError
-    from jedi.games import UnknownGameError
-    from jedi.run.checkpoints import CheckpointError
-    from jedi.run.configs import ConfigNotFoundError
-
-    first = {}
+    """Run `jedi fit ... --print_config` for each variant's first cell (it parses and checks the config as the fit
+    does, and creates nothing); the first refused one is a GridError naming the variant and the configs."""
+    first: dict[tuple, Cell] = {}
     for cell in cells:
         first.setdefault(cell.configs, cell)
     for configs, cell in first.items():
-        try:
-            check_fit_config(fit_arguments(cell, extra, resume=False))
-        except (ConfigError, ConfigNotFoundError, CheckpointError, OneDeviceError, PhaseError, UnknownGameError) as e:
+        command = [sys.executable, "-m", "jedi", "fit", *fit_arguments(cell, extra, resume=False), "--print_config"]
+        done = subprocess.run(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
+        if done.returncode != 0:
+            errors = [line for line in done.stderr.splitlines() if line.startswith(FIT_ERROR)]
+            reason = errors[0].removeprefix(FIT_ERROR) if errors else f"jedi fit exited {done.returncode}"
             names = " + ".join(config.name for config in configs)
-            raise GridError(f"variant {cell.variant} ({names}{' + the extra arguments' if extra else ''}): {e}") from None
+            raise GridError(f"variant {cell.variant} ({names}{' + the extra arguments' if extra else ''}): {reason}")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import errno
-import logging
 import os
 import sys
 from argparse import ArgumentError
@@ -19,7 +18,7 @@ from jedi.agent.agent import Agent
 from jedi.cli.lightning_private import CheckpointHparamsErrors
 from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
 from jedi.cli.print_config import print_config, split_print_config
-from jedi.cli.quiet import DropPrefix, quiet_lightning
+from jedi.cli.quiet import quiet_lightning
 from jedi.cli.run_config import OneDeviceError, WandbOptions, portable, resolve_run_config, seed_value
 from jedi.cli.trainer import JediTrainer
 from jedi.datamodules.online import OnlineReplayDataModule
@@ -137,19 +136,6 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
             self.run_lock = lock_run(Path(cfg.trainer.default_root_dir))  # held until this process ends
 
 
-class ConfigChecked(Exception):
-    """Raised by `ConfigCheckCLI` once the config is parsed and resolved."""
-
-
-class ConfigCheckCLI(JediCLI):
-    """A JediCLI that stops once the config is parsed and resolved: nothing built, nothing written."""
-
-    def before_instantiate_classes(self) -> None:
-        """Resolve and check the config (`resolve_checked_config`), then stop."""
-        resolve_checked_config(self.config[self.subcommand])
-        raise ConfigChecked
-
-
 PARSER_KWARGS = {"prog": "jedi", "parser_mode": "omegaconf", "exit_on_error": False, "allow_abbrev": False}
 
 
@@ -166,7 +152,7 @@ def resolve_config_args(argv: list[str]) -> list[str]:
     return resolved
 
 
-def make_cli(argv: list[str], run: bool = True, cli_class: type[JediCLI] = JediCLI) -> JediCLI:
+def make_cli(argv: list[str], run: bool = True) -> JediCLI:
     """The CLI over `argv` (`run=False`: no subcommand, only the config parsed and the classes built).
 
     Options are never abbreviated (`--trainer.max_epoch` is an unknown key); parse errors raise ConfigError;
@@ -174,23 +160,10 @@ def make_cli(argv: list[str], run: bool = True, cli_class: type[JediCLI] = JediC
     """
     subcommands = {name: dict(PARSER_KWARGS) for name in JediCLI.subcommands()}  # explicit, whatever jsonargparse passes on
     with quiet_lightning():
-        return cli_class(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
+        return JediCLI(Agent, OnlineReplayDataModule, trainer_class=JediTrainer, save_config_callback=SaveRunConfig,
                        save_config_kwargs={"config_filename": CONFIG_FILE, "overwrite": True},
                        parser_kwargs=PARSER_KWARGS | subcommands, args=resolve_config_args(argv),
                        auto_configure_optimizers=False, run=run)
-
-
-def check_fit_config(argv: list[str]) -> None:
-    """Parse and resolve `jedi fit ARGS` as the fit does, building and writing nothing; bad input raises what `main`
-    reports (ConfigError, ConfigNotFoundError, CheckpointError, OneDeviceError, PhaseError, UnknownGameError)."""
-    seed_log, quiet = logging.getLogger("lightning.fabric.utilities.seed"), DropPrefix("Seed set to")
-    seed_log.addFilter(quiet)
-    try:
-        make_cli(["fit", *argv], cli_class=ConfigCheckCLI)
-    except ConfigChecked:
-        return
-    finally:
-        seed_log.removeFilter(quiet)
 
 
 def main(argv: list[str]) -> int:

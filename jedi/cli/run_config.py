@@ -65,9 +65,9 @@ def device_count(devices: Any) -> int | None:
 
 def check_one_device(trainer: Namespace) -> None:
     """Refuse, in one line, any trainer that is not one process on one device: a run has one collector and one replay."""
-    strategy = trainer.get("strategy")
-    if device_count(trainer.devices) != 1 or trainer.get("num_nodes", 1) != 1 or strategy not in (None, "auto", "single_device"):
-        given = f"--trainer.devices {trainer.devices}" if device_count(trainer.devices) != 1 else (
+    strategy, devices = trainer.get("strategy"), trainer.get("devices", 1)
+    if device_count(devices) != 1 or trainer.get("num_nodes", 1) != 1 or strategy not in (None, "auto", "single_device"):
+        given = f"--trainer.devices {devices}" if device_count(devices) != 1 else (
             f"--trainer.num_nodes {trainer.num_nodes}" if trainer.get("num_nodes", 1) != 1 else f"--trainer.strategy {strategy}")
         raise OneDeviceError(f"{given}: a run trains on one device (--trainer.devices 1, or [N] for GPU N), one collector "
                           "writing one replay; run several with `jedi ablate` instead")

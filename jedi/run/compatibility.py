@@ -6,7 +6,6 @@ import importlib
 from pathlib import Path
 from typing import Any
 
-from jedi.games import resolve_game
 from jedi.run.checkpoints import CheckpointError
 
 LIGHTNING_CKPT_NAMES = ("last", "best", "hpc", "registry")  # `--ckpt_path` values Lightning resolves itself
@@ -33,11 +32,12 @@ def checkpoint_plugin(checkpoint: dict[str, Any]) -> str | None:
 
 
 def check_compatible(path: str | Path, checkpoint: dict[str, Any], game: str, plugin: str | None) -> None:
-    """Raise a one-line CheckpointError naming `path` when the checkpoint is of another game or dynamics plugin
-    than the config's (Lightning would otherwise load the checkpoint's model config over the config's own)."""
+    """Raise a one-line CheckpointError naming `path` when the checkpoint is of another game (`game`: its canonical
+    name) or dynamics plugin than the config's (Lightning would otherwise load the checkpoint's model config over
+    the config's own)."""
     saved_game = checkpoint_game(checkpoint)
-    if saved_game is not None and saved_game != resolve_game(game):
-        raise CheckpointError(f"{path}: a checkpoint of {saved_game}, the config trains {resolve_game(game)}")
+    if saved_game is not None and saved_game != game:
+        raise CheckpointError(f"{path}: a checkpoint of {saved_game}, the config trains {game}")
     saved_plugin = checkpoint_plugin(checkpoint)
     if saved_plugin and plugin and plugin_class(saved_plugin) != plugin_class(plugin):
         raise CheckpointError(f"{path}: a checkpoint of the {saved_plugin.rpartition('.')[2]} dynamics plugin, the "
