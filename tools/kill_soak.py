@@ -2,7 +2,7 @@
 append, each resumed with `--ckpt_path last` to its end and compared bit for bit with the uninterrupted run.
 
     python tools/kill_soak.py                          # 20 kills of tests/training/tiny_catch.yaml, 2 epochs
-    python tools/kill_soak.py --kills 5 --json soak.json --out /tmp/soak
+    python tools/kill_soak.py --kills 5 --json soak.json --out runs/kill_soak5
 
 Every fit runs on one thread (two-thread CPU reductions differ from run to run by ~1e-9). Kill i is, for i % 5:
 0, inside checkpoint write number k (a half-written temporary file, `kill_points.KillInCheckpointWrite`); 1, inside
