@@ -26,13 +26,26 @@ from jedi.ablate.grid import (
 from jedi.ablate.local import run_local
 from jedi.ablate.precheck import check_cell_configs
 from jedi.ablate.ray_launcher import RayOptions, RayStartError, import_ray, run_ray
+from jedi.ablate.share import gpu_share
+from jedi.ablate.slurm_launcher import (
+    EXECUTORS,
+    SlurmOptions,
+    import_submitit,
+    parse_mem,
+    parse_sbatch,
+    parse_time,
+    run_slurm,
+)
 from jedi.ablate.table import FAILED, PENDING, SKIPPED, GridDisplay, Status, counts, render
 from jedi.games import UnknownGameError
 from jedi.run.configs import ConfigNotFoundError, resolve_config, resolve_config_dir
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 1, 2, 130
-RAY_FLAGS = ("address", "gpus_per_cell", "cpus_per_cell", "max_retries")
+LAUNCHER_FLAGS = {"max_parallel": ("local",), "address": ("ray",), "max_retries": ("ray",), "cpus_per_cell": ("ray", "slurm"),
+                  "partition": ("slurm",), "time": ("slurm",), "mem": ("slurm",), "sbatch": ("slurm",),
+                  "max_requeues": ("slurm",), "slurm_executor": ("slurm",)}
 GRID_ARGS = ("variants", "games", "seeds")
+SUBMITIT_DIR = ".submitit"  # the Slurm jobs' files (scripts, pickles, logs) under --out
 
 
 class Parser(argparse.ArgumentParser):
@@ -61,13 +74,30 @@ def build_parser() -> Parser:
     run = p.add_argument_group("run")
     run.add_argument("--dry-run", action="store_true", help="print the grid and each cell's command; start nothing")
     run.add_argument("--report", action="store_true", help="only write the report over existing results (no grid: all of --out)")
-    run.add_argument("--launcher", choices=("local", "ray"), default="local", help="(default: %(default)s)")
-    run.add_argument("--max-parallel", type=int, help="local: cells at once (default: one per visible GPU, or 1)")
+    run.add_argument("--launcher", choices=("local", "ray", "slurm"), default="local", help="(default: %(default)s)")
+    run.add_argument("--max-parallel", type=int,
+                     help="local: cells at once (default: --cells-per-gpu per visible GPU, or 1)")
+    share = p.add_argument_group("resources (every launcher; a fit runs on one device)")
+    share.add_argument("--cells-per-gpu", type=int,
+                       help="K cells share each GPU, each capped at 0.95/K of its memory (default: 1)")
+    share.add_argument("--gpus-per-cell", type=float,
+                       help="0 (no GPU), 1, or 1/K like 0.5: the same as --cells-per-gpu K (default: 1 where there are GPUs)")
+    share.add_argument("--cpus-per-cell", type=float,
+                       help="ray, slurm: CPUs (and torch threads) per cell (default: ray 1, slurm 2)")
     ray = p.add_argument_group("ray")
     ray.add_argument("--address", help="join the Ray cluster at this address (default: start a local Ray instance)")
-    ray.add_argument("--gpus-per-cell", type=float, help="GPUs each cell's task asks for (default: 1 if the cluster has GPUs)")
-    ray.add_argument("--cpus-per-cell", type=float, help="CPUs each cell's task asks for (default: 1)")
     ray.add_argument("--max-retries", type=int, help="retries (from last.ckpt) of a cell whose worker is lost (default: 3)")
+    slurm = p.add_argument_group("slurm (through submitit; one job array, K cells a job with --cells-per-gpu K)")
+    slurm.add_argument("--partition", help="the jobs' partition (default: the cluster's default partition)")
+    slurm.add_argument("--time", help="each job's time limit, minutes or a Slurm time like 12:00:00; a job that reaches "
+                                      "it is requeued and resumes from last.ckpt (default: 24:00:00)")
+    slurm.add_argument("--mem", help="memory per cell, like 16G (default: the partition's)")
+    slurm.add_argument("--sbatch", action="append", metavar="OPTION",
+                       help="an extra #SBATCH option, written --sbatch=--account=lab (the = keeps it one value); repeat for more")
+    slurm.add_argument("--max-requeues", type=int, help="time-outs after which a job is requeued, at most (default: 3; "
+                                                        "preempted jobs are requeued without limit)")
+    slurm.add_argument("--slurm-executor", choices=EXECUTORS,
+                       help="local: run the same jobs as processes on this machine, without Slurm (default: slurm)")
     return p
 
 
@@ -86,16 +116,17 @@ def check_args(args: argparse.Namespace, extra: list[str]) -> None:
         raise GridError("--report: give all of --variants, --games, --seeds (that grid's results) or none (all of --out)")
     if not args.report and len(given) < len(GRID_ARGS):
         raise GridError("the following arguments are required: " + ", ".join(f"--{n}" for n in GRID_ARGS if n not in given))
-    if args.launcher == "local":
-        for name in RAY_FLAGS:
-            if getattr(args, name) is not None:
-                raise GridError(f"--{name.replace('_', '-')} is a --launcher ray option")
-    elif args.max_parallel is not None:
-        raise GridError("--max-parallel is a --launcher local option (Ray runs as many cells as the cluster has room for)")
-    for name in ("max_parallel", "max_retries", "gpus_per_cell", "cpus_per_cell"):
+    for name, launchers in LAUNCHER_FLAGS.items():
+        if getattr(args, name) is not None and args.launcher not in launchers:
+            raise GridError(f"--{name.replace('_', '-')} is a --launcher {' or '.join(launchers)} option")
+    for name in ("max_parallel", "max_retries", "max_requeues", "gpus_per_cell", "cpus_per_cell"):
         value = getattr(args, name)
-        if value is not None and (value < 0 or (value == 0 and name == "max_parallel")):
-            raise GridError(f"--{name.replace('_', '-')} {value}: must be {'>= 1' if name == 'max_parallel' else '>= 0'}")
+        if value is not None and (value < 0 or (value == 0 and name in ("max_parallel", "cpus_per_cell"))):
+            minimum = "> 0" if name in ("max_parallel", "cpus_per_cell") else ">= 0"
+            raise GridError(f"--{name.replace('_', '-')} {value}: must be {minimum}")
+    if args.launcher == "slurm" and args.cpus_per_cell is not None and args.cpus_per_cell != int(args.cpus_per_cell):
+        raise GridError(f"--cpus-per-cell {args.cpus_per_cell}: Slurm gives whole CPUs")
+    gpu_share(args.gpus_per_cell, args.cells_per_gpu)
     check_extra(extra)
 
 
@@ -131,16 +162,30 @@ def print_dry_run(console: Console, statuses: dict[Cell, Status], extra: list[st
         print(shlex.join(cell_command(cell, extra)))
 
 
+def slurm_options(args: argparse.Namespace) -> SlurmOptions:
+    """The Slurm jobs' options from the command line, the defaults where not given; job files under <out>/.submitit."""
+    defaults = SlurmOptions()
+    return SlurmOptions(partition=args.partition, time_min=parse_time(args.time) if args.time else defaults.time_min,
+                        share=gpu_share(args.gpus_per_cell, args.cells_per_gpu),
+                        cpus_per_cell=int(args.cpus_per_cell or defaults.cpus_per_cell),
+                        mem_mb=parse_mem(args.mem) if args.mem else None, sbatch=tuple(args.sbatch or ()),
+                        max_requeues=defaults.max_requeues if args.max_requeues is None else args.max_requeues,
+                        executor=args.slurm_executor or defaults.executor, folder=args.out.resolve() / SUBMITIT_DIR)
+
+
 def launch(args: argparse.Namespace, statuses: dict[Cell, Status], extra: list[str], display: GridDisplay) -> None:
     """Run the pending cells with the chosen launcher."""
+    share = gpu_share(args.gpus_per_cell, args.cells_per_gpu)
     if args.launcher == "local":
-        run_local(statuses, extra, display, args.max_parallel)
-        return
-    defaults = RayOptions()
-    options = RayOptions(address=args.address, gpus_per_cell=args.gpus_per_cell,
-                         cpus_per_cell=defaults.cpus_per_cell if args.cpus_per_cell is None else args.cpus_per_cell,
-                         max_retries=defaults.max_retries if args.max_retries is None else args.max_retries)
-    run_ray(statuses, extra, display, options)
+        run_local(statuses, extra, display, args.max_parallel, share)
+    elif args.launcher == "slurm":
+        run_slurm(statuses, extra, display, slurm_options(args))
+    else:
+        defaults = RayOptions()
+        run_ray(statuses, extra, display, RayOptions(
+            address=args.address, share=share,
+            cpus_per_cell=defaults.cpus_per_cell if args.cpus_per_cell is None else args.cpus_per_cell,
+            max_retries=defaults.max_retries if args.max_retries is None else args.max_retries))
 
 
 def interrupt(signum: int, frame: object) -> NoReturn:
@@ -184,6 +229,10 @@ def run(args: argparse.Namespace, extra: list[str]) -> int:
     resolve_configs(args)
     if args.launcher == "ray":
         import_ray()
+    elif args.launcher == "slurm":
+        import_submitit()
+        slurm_options(args)  # --time, --mem, --sbatch parse
+        parse_sbatch(tuple(args.sbatch or ()))
     out = args.out.resolve()
     if args.report and args.variants is None:
         if not out.is_dir():

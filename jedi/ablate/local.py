@@ -11,9 +11,11 @@ from collections import Counter
 from datetime import datetime
 
 from jedi.ablate.grid import Cell, cell_command, is_finished, resumes
+from jedi.ablate.share import GpuShare
 from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Status
 from jedi.run.lock import wait_until_unlocked
 from jedi.run.parent import child_env
+from jedi.run.resources import omp_threads
 
 POLL_S = 1.0
 STOP_GRACE_S = 30.0  # a fit stopped by SIGTERM gets this long before SIGKILL
@@ -23,15 +25,13 @@ LOCK_WAIT_S = 120.0  # a cell's start waits this long for an earlier fit of it (
 def cell_threads(cpus: float, cells: int = 1) -> int:
     """Torch threads of each of `cells` fits sharing `cpus` cores: the launcher's `OMP_NUM_THREADS` where the user
     set it, else an equal share, at least one (2 fits of 2 threads on 2 cores ran epochs 10-15x slower)."""
-    given = os.environ.get("OMP_NUM_THREADS", "").strip()
-    if given.isdigit() and int(given) > 0:
-        return int(given)
-    return max(1, int(cpus) // max(1, cells))
+    return omp_threads() or max(1, int(cpus) // max(1, cells))
 
 
-def cell_env(threads: int, **extra: str) -> dict[str, str]:
-    """This process's environment for a cell's fit: `OMP_NUM_THREADS` (which `jedi fit` honours) set to `threads`."""
-    return {**os.environ, "OMP_NUM_THREADS": str(threads), **extra}
+def cell_env(threads: int, extra: dict[str, str] | None = None) -> dict[str, str]:
+    """This process's environment for a cell's fit: `OMP_NUM_THREADS` (which `jedi fit` honours) set to `threads`,
+    then `extra` (a GPU, its memory share)."""
+    return {**os.environ, "OMP_NUM_THREADS": str(threads), **(extra or {})}
 
 
 def start_cell(cell: Cell, extra: list[str], env: dict[str, str]) -> subprocess.Popen:
@@ -73,17 +73,20 @@ def stop(processes: list[subprocess.Popen]) -> None:
             process.wait()
 
 
-def run_cell(cell: Cell, extra: list[str], threads: int) -> int:
-    """Run the cell's fit on `threads` torch threads to the end and return its exit status (0 at once if it already
-    finished); stop it if interrupted."""
-    if is_finished(cell):
-        return 0
-    process = start_cell(cell, extra, cell_env(threads))
+def run_cells(cells: list[Cell], extra: list[str], env: dict[str, str]) -> dict[str, int]:
+    """Run the cells' fits side by side in `env` to their ends: each cell's exit status by name (0 at once for a
+    finished cell); stop the fits if interrupted."""
+    processes = {cell.name: start_cell(cell, extra, env) for cell in cells if not is_finished(cell)}
     try:
-        return process.wait()
+        return {cell.name: processes[cell.name].wait() if cell.name in processes else 0 for cell in cells}
     finally:
-        if process.poll() is None:
-            stop([process])
+        stop([process for process in processes.values() if process.poll() is None])
+
+
+def run_cell(cell: Cell, extra: list[str], threads: int, share: dict[str, str] | None = None) -> int:
+    """Run the cell's fit on `threads` torch threads (and its GPU `share`, `GpuShare.env`) to the end and return its
+    exit status (0 at once if it already finished); stop it if interrupted."""
+    return run_cells([cell], extra, cell_env(threads, share))[cell.name]
 
 
 def finished_status(cell: Cell, returncode: int) -> Status:
@@ -103,11 +106,15 @@ def visible_gpus() -> list[str]:
     return [str(i) for i in range(torch.cuda.device_count())]
 
 
-def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay, max_parallel: int | None) -> None:
-    """Run every pending cell, `max_parallel` at once (default: one per GPU, or one), each on the least busy GPU,
-    each with an equal share of this process's cores as its torch threads."""
-    gpus = visible_gpus()
-    max_parallel = max_parallel or max(1, len(gpus))
+def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay, max_parallel: int | None,
+              share: GpuShare | None = None) -> None:
+    """Run every pending cell, `max_parallel` at once (default: `share.cells_per_gpu` per GPU, or one), each on the
+    least busy GPU with its part of the GPU's memory, each with an equal share of this process's cores as its torch
+    threads. More cells at once than GPUs x cells-per-GPU put more cells on each GPU, each with a smaller share."""
+    share = share or GpuShare()
+    gpus = visible_gpus() if share.gpus is not False else []
+    max_parallel = max_parallel or max(1, len(gpus) * share.cells_per_gpu)
+    per_gpu = max(share.cells_per_gpu, -(-max_parallel // len(gpus))) if gpus else 1
     threads = cell_threads(len(os.sched_getaffinity(0)), max_parallel)
     queue = [cell for cell, status in statuses.items() if status.state == PENDING]
     running: dict[Cell, tuple[subprocess.Popen, str | None]] = {}
@@ -117,7 +124,8 @@ def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDispl
                 cell = queue.pop(0)
                 busy = Counter(gpu for _, gpu in running.values())
                 gpu = min(gpus, key=lambda g: busy[g]) if gpus else None
-                env = cell_env(threads, **({"CUDA_VISIBLE_DEVICES": gpu} if gpu is not None else {}))
+                pinned = {"CUDA_VISIBLE_DEVICES": gpu, **share.env(per_gpu)} if gpu is not None else share.env(1)
+                env = cell_env(threads, pinned)
                 running[cell] = (start_cell(cell, extra, env), gpu)
                 statuses[cell] = Status(RUNNING, f"GPU {gpu}" if gpu is not None else "")
             for cell, (process, _) in list(running.items()):

@@ -9,6 +9,7 @@ from types import ModuleType
 
 from jedi.ablate.grid import Cell, GridError
 from jedi.ablate.local import cell_threads, finished_status, run_cell
+from jedi.ablate.share import GpuShare
 from jedi.ablate.table import FAILED, PENDING, RUNNING, GridDisplay, Status
 
 POLL_S = 1.0
@@ -25,7 +26,7 @@ class RayOptions:
     """Where the cells run and what each asks for: `address` None starts a local Ray instance."""
 
     address: str | None = None
-    gpus_per_cell: float | None = None  # None: 1 if the cluster has GPUs, else 0
+    share: GpuShare = GpuShare()  # 1/K of a GPU per cell where the cluster has GPUs
     cpus_per_cell: float = 1.0
     max_retries: int = 3
 
@@ -69,14 +70,15 @@ def run_ray(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay
     ray = import_ray()
     connect(ray, options.address)
     try:
-        gpus = options.gpus_per_cell
-        if gpus is None:
-            gpus = 1 if ray.cluster_resources().get("GPU", 0) > 0 else 0
+        share = options.share
+        has_gpus = share.gpus is not False and ray.cluster_resources().get("GPU", 0) > 0
+        gpus = share.gpus_per_cell if has_gpus else 0
+        env = share.env() if has_gpus else share.env(1)  # Ray sets each task's CUDA_VISIBLE_DEVICES
         task = ray.remote(num_gpus=gpus, num_cpus=options.cpus_per_cell, max_retries=options.max_retries)(run_cell)
         pending = [cell for cell, status in statuses.items() if status.state == PENDING]
         sizes = {cell: log_size(cell) for cell in pending}
         threads = cell_threads(options.cpus_per_cell)  # the task's CPUs (at least one thread)
-        refs = {task.remote(cell, extra, threads): cell for cell in pending}
+        refs = {task.remote(cell, extra, threads, env): cell for cell in pending}
         try:
             wait(ray, refs, statuses, sizes, display)
         finally:

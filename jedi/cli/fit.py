@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import errno
-import os
 import sys
 from argparse import ArgumentError
 from pathlib import Path
@@ -29,6 +28,7 @@ from jedi.games import UnknownGameError, num_actions
 from jedi.run.checkpoints import CheckpointError, CheckpointWriteError, PeriodicCheckpoint
 from jedi.run.configs import ConfigNotFoundError, resolve_config
 from jedi.run.lock import RunLockedError, lock_run
+from jedi.run.resources import cpu_threads, limit_gpu_memory
 from jedi.training.collector import EnvCollector
 from jedi.training.diagnostics import WorldModelDiagnostics
 from jedi.training.evaluation import Evaluation
@@ -38,14 +38,6 @@ CONFIG_FILE = "config.yaml"
 DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS)  # a write the disk refused: one line, exit 1
 RESUME_HINT = " (the last checkpoint and its replay are intact: make room, then resume with --ckpt_path last)"
 CONFIG_FLAGS = ("--config", "-c")
-
-
-def cpu_threads() -> int:
-    """Torch's CPU threads: `OMP_NUM_THREADS` when it is a positive integer, else every core this process may run on."""
-    given = os.environ.get("OMP_NUM_THREADS", "").strip()
-    if given.isdigit() and int(given) > 0:
-        return int(given)
-    return max(1, len(os.sched_getaffinity(0)))
 
 
 def set_cpu_threads() -> None:
@@ -172,6 +164,11 @@ def main(argv: list[str]) -> int:
     refuses (checkpoint, replay, logs) with one naming the file and exit status 1."""
     set_cpu_threads()
     command = f"jedi {argv[0] if argv else 'fit'}"
+    try:
+        limit_gpu_memory()
+    except ValueError as e:
+        print(f"{command}: error: {e}", file=sys.stderr)
+        return 2
     try:
         make_cli(argv)
     except ConfigNotFoundError as e:

@@ -6,7 +6,7 @@ import importlib
 import sys
 
 from jedi import __version__
-from jedi.run.parent import die_with_parent
+from jedi.run.parent import die_with_parent, ignore_signals
 
 # subcommand -> (module with a `main(argv) -> int`, one-line help)
 COMMANDS = {
@@ -32,6 +32,7 @@ def usage() -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run `jedi COMMAND ...`; exit status 2 for an unknown command."""
     die_with_parent()
+    ignore_signals()
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0] in ("-h", "--help"):
         print(usage())

@@ -8,12 +8,20 @@ import signal
 import sys
 
 PARENT_ENV = "JEDI_DIE_WITH_PARENT"  # the launcher's pid, set in the environment of the fits it starts
+IGNORE_ENV = "JEDI_IGNORE_SIGNALS"  # signal names a launcher handles itself, e.g. SIGUSR2 in a Slurm job
 PR_SET_PDEATHSIG = 1
 
 
 def child_env(env: dict[str, str]) -> dict[str, str]:
     """`env` for a child `jedi` process that is to die with this one (`die_with_parent` reads it)."""
     return {**env, PARENT_ENV: str(os.getpid())}
+
+
+def ignore_signals() -> None:
+    """Ignore the signals a launcher named in `JEDI_IGNORE_SIGNALS` (comma-separated): Slurm signals every process of a
+    job, and only the job's own process is to act on its preemption signal."""
+    for name in filter(None, os.environ.pop(IGNORE_ENV, "").split(",")):
+        signal.signal(getattr(signal, name.strip()), signal.SIG_IGN)
 
 
 def die_with_parent() -> None:
