@@ -157,7 +157,7 @@ def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing
 
 @pytest.mark.parametrize(("given", "expected"), [("1", 1), ("3", 3), (None, None), ("0", None), ("two", None)])
 def test_fit_takes_omp_num_threads_when_it_is_a_positive_integer_else_every_core_it_may_use(monkeypatch, given, expected):
-    from jedi.cli.fit import cpu_threads
+    from jedi.run.resources import cpu_threads
 
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
     if given is not None:

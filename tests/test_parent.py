@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from jedi.run.parent import PARENT_ENV
+from jedi.run.parent import IGNORE_ENV, PARENT_ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = "from jedi.run.parent import die_with_parent; import time; die_with_parent(); print('ready', flush=True); time.sleep(60)"
@@ -54,3 +54,16 @@ def test_without_the_variable_nothing_changes():
     code = CHILD.replace("time.sleep(60)", "pass")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=30)
     assert done.returncode == 0 and done.stdout == "ready\n"
+
+
+@pytest.mark.parametrize("ignored", ["SIGUSR2", ""])
+def test_a_child_ignores_the_signals_its_launcher_names_and_only_those(ignored):
+    """A fit in a Slurm job ignores SIGUSR2 (the job's own process requeues it); without the variable, USR2 kills."""
+    code = ("import os, signal; from jedi.run.parent import ignore_signals; ignore_signals(); "
+            "os.kill(os.getpid(), signal.SIGUSR2); print('survived', flush=True)")
+    env = {**os.environ, IGNORE_ENV: ignored}
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=30)
+    if ignored:
+        assert done.returncode == 0 and done.stdout == "survived\n"
+    else:
+        assert done.returncode == -signal.SIGUSR2 and "survived" not in done.stdout

@@ -122,7 +122,7 @@ def check_args(args: argparse.Namespace, extra: list[str]) -> None:
     for name in ("max_parallel", "max_retries", "max_requeues", "gpus_per_cell", "cpus_per_cell"):
         value = getattr(args, name)
         if value is not None and (value < 0 or (value == 0 and name in ("max_parallel", "cpus_per_cell"))):
-            minimum = "> 0" if name in ("max_parallel", "cpus_per_cell") else ">= 0"
+            minimum = {"max_parallel": ">= 1", "cpus_per_cell": "> 0"}.get(name, ">= 0")
             raise GridError(f"--{name.replace('_', '-')} {value}: must be {minimum}")
     if args.launcher == "slurm" and args.cpus_per_cell is not None and args.cpus_per_cell != int(args.cpus_per_cell):
         raise GridError(f"--cpus-per-cell {args.cpus_per_cell}: Slurm gives whole CPUs")

@@ -232,10 +232,12 @@ def test_report_only_writes_the_tables_and_plots_over_existing_results(tmp_path,
     (["--seeds", "1-x"], "--seeds '1-x'"),
     (["--base", "missing.yaml"], "--base missing.yaml: no such config file"),
     (["--max-parallel", "0"], "--max-parallel 0: must be >= 1"),
-    (["--gpus-per-cell", "1"], "--gpus-per-cell is a --launcher ray option"),
+    (["--cpus-per-cell", "1"], "--cpus-per-cell is a --launcher ray or slurm option"),
+    (["--launcher", "ray", "--time", "1:00:00"], "--time is a --launcher slurm option"),
+    (["--cells-per-gpu", "2", "--gpus-per-cell", "0.25"], "--gpus-per-cell 0.25 and --cells-per-gpu 2 disagree"),
     (["--launcher", "ray", "--max-parallel", "2"], "--max-parallel is a --launcher local option"),
     (["--", "--data.game=Pong"], "extra argument --data.game is set by the grid"),
-    (["--launcher", "slurm"], "invalid choice: 'slurm'"),
+    (["--launcher", "kubernetes"], "invalid choice: 'kubernetes'"),
 ])
 def test_bad_input_is_one_line_exit_2_and_starts_nothing(args, message, tmp_path, capsys):
     grid = ["--variants", "jedi", "--games", "Breakout", "--seeds", "1", *GRID, "--out", str(tmp_path / "out")]
