@@ -32,6 +32,7 @@ SLURM_ARGS = ("--launcher", "slurm", "--gpus-per-cell", "0", "--cpus-per-cell", 
 @pytest.fixture(scope="module")
 def slurm(tmp_path_factory) -> dict[str, str]:
     """The environment of a client of a one-node Slurm cluster started for these tests (stopped after them)."""
+    pytest.importorskip("submitit")
     reason = slurm_local.unavailable()
     if reason:
         if os.environ.get("JEDI_REQUIRE_SLURM") == "1":
