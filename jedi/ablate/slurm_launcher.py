@@ -151,14 +151,15 @@ def make_executor(submitit: ModuleType, options: SlurmOptions, cells_per_job: in
     return executor
 
 
-def queue_states(job_ids: list[str]) -> dict[str, str] | None:
-    """Each listed job's Slurm state (`PENDING`, `RUNNING`, ...) from squeue, None if squeue did not answer; jobs
-    that left the queue are absent (squeue works without Slurm's accounting database, which sacct needs)."""
-    out = subprocess.run(["squeue", "--noheader", "--array", f"--user={getpass.getuser()}", "--format=%i|%T"],
-                         capture_output=True, text=True, timeout=60)
+def queue_states(job_ids: list[str]) -> dict[str, tuple[str, int]] | None:
+    """Each listed job's Slurm state (`PENDING`, `RUNNING`, ...) and restart count from squeue, None if squeue did not
+    answer; jobs that left the queue are absent (squeue works without Slurm's accounting database, which sacct needs)."""
+    out = subprocess.run(["squeue", "--noheader", "--array", f"--user={getpass.getuser()}",
+                          "--Format=JobArrayID:64,State:24,RestartCnt:8"], capture_output=True, text=True, timeout=60)
     if out.returncode != 0:
         return None
-    states = dict(line.split("|", 1) for line in out.stdout.split() if "|" in line)
+    rows = [line.split() for line in out.stdout.splitlines()]
+    states = {row[0]: (row[1], int(row[2]) if row[2].isdigit() else 0) for row in rows if len(row) == 3}
     return {job_id: states[job_id] for job_id in job_ids if job_id in states}
 
 
@@ -168,8 +169,7 @@ class Tracked:
 
     job: Any
     cells: tuple[Cell, ...]
-    ran: bool = False  # seen running
-    requeues: int = 0  # seen pending again after running
+    requeues: int = 0  # Slurm's restart count of the job
     gone_since: float | None = None  # when it was first missing from the queue without a result
 
 
@@ -187,29 +187,27 @@ def finish(tracked: Tracked, statuses: dict[Cell, Status]) -> None:
         statuses[cell] = finished_status(cell, codes.get(cell.name, 1))
 
 
-def observe(tracked: Tracked, state: str | None, statuses: dict[Cell, Status]) -> None:
-    """The cells' live states from their job's queue state (None: not in the queue)."""
-    job_id = tracked.job.job_id
-    if state in ("RUNNING", "COMPLETING", "CONFIGURING"):
-        tracked.ran = True
-        label, detail = RUNNING, f"job {job_id}"
-    elif state is None:
-        return
-    else:
-        if tracked.ran and state in ("PENDING", "REQUEUED", "REQUEUE_HOLD", "PREEMPTED"):
-            tracked.ran, tracked.requeues = False, tracked.requeues + 1
-        label, detail = PENDING, f"job {job_id} {state.lower()}"
+def observe(tracked: Tracked, state: str, restarts: int, statuses: dict[Cell, Status]) -> None:
+    """The cells' live states from their job's queue state and restart count."""
+    tracked.requeues = max(tracked.requeues, restarts)
+    running = state in ("RUNNING", "COMPLETING", "CONFIGURING")
+    detail = f"job {tracked.job.job_id}" + ("" if running else f" {state.lower()}")
     if tracked.requeues:
         detail += f", requeued {tracked.requeues}x"
     for cell in tracked.cells:
-        statuses[cell] = Status(label, detail)
+        statuses[cell] = Status(RUNNING if running else PENDING, detail)
+
+
+def local_states(jobs: list[Tracked]) -> dict[str, tuple[str, int]]:
+    """The local executor's running jobs (a job process that ended without a result counts as gone from the queue)."""
+    return {t.job.job_id: ("RUNNING", 0) for t in jobs if t.job.state == "RUNNING"}
 
 
 def wait(jobs: list[Tracked], statuses: dict[Cell, Status], display: GridDisplay, slurm: bool) -> None:
     """Until every job has a result: the cells' live states, then their final ones; a job that left the queue
     without a result (killed outright, its node lost) fails its cells after `GONE_GRACE_S`."""
     while jobs:
-        states = queue_states([t.job.job_id for t in jobs]) if slurm else {t.job.job_id: t.job.state for t in jobs}
+        states = queue_states([t.job.job_id for t in jobs]) if slurm else local_states(jobs)
         for tracked in list(jobs):
             if tracked.job.paths.result_pickle.exists():  # not job.done(): without accounting, its sacct fails loudly
                 finish(tracked, statuses)
@@ -217,8 +215,8 @@ def wait(jobs: list[Tracked], statuses: dict[Cell, Status], display: GridDisplay
                 continue
             if states is None:
                 continue
-            state = states.get(tracked.job.job_id)
-            if state is None and slurm:
+            queued = states.get(tracked.job.job_id)
+            if queued is None:
                 tracked.gone_since = tracked.gone_since or time.monotonic()
                 if time.monotonic() - tracked.gone_since > GONE_GRACE_S:
                     for cell in tracked.cells:
@@ -227,7 +225,7 @@ def wait(jobs: list[Tracked], statuses: dict[Cell, Status], display: GridDisplay
                     jobs.remove(tracked)
                 continue
             tracked.gone_since = None
-            observe(tracked, state, statuses)
+            observe(tracked, *queued, statuses)
         display.refresh()
         if jobs:
             time.sleep(POLL_S)

@@ -4,16 +4,18 @@ machine (`jedi.run.resources`): no training, no Slurm."""
 from __future__ import annotations
 
 import sys
+from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
-from jedi.ablate import local
+from jedi.ablate import local, slurm_launcher
 from jedi.ablate.grid import GridError
 from jedi.ablate.share import CONTEXT_HEADROOM, GpuShare, gpu_share
 from jedi.ablate.slurm_launcher import fit_env, parse_mem, parse_sbatch, parse_time
-from jedi.ablate.table import DONE, Status
+from jedi.ablate.table import DONE, FAILED, Status
 from jedi.run.resources import GPU_MEMORY_ENV, gpu_memory_fraction
-from tests.ablate.test_grid import Recorder, cells
+from tests.ablate.test_grid import Recorder, cells, finish
 
 
 @pytest.mark.parametrize(("gpus_per_cell", "cells_per_gpu", "expected"), [
@@ -117,3 +119,48 @@ def test_a_bad_gpu_memory_fraction_is_refused(monkeypatch, bad):
     monkeypatch.setenv(GPU_MEMORY_ENV, bad)
     with pytest.raises(ValueError, match=f"{GPU_MEMORY_ENV}='{bad}'"):
         gpu_memory_fraction()
+
+
+class FakeJob:
+    """A submitit job stand-in (the driver's bookkeeping is tested without Slurm; the real path is test_slurm.py)."""
+
+    def __init__(self, job_id: str, folder: Path, result: dict[str, int] | None = None) -> None:
+        self.job_id, self.result_value = job_id, result
+        self.paths = SimpleNamespace(result_pickle=folder / f"{job_id}.pkl", stdout=folder / f"{job_id}.out")
+        self.cancelled = False
+
+    def result(self) -> dict[str, int]:
+        return self.result_value
+
+    def cancel(self, check: bool = True) -> None:
+        self.cancelled = True
+
+
+def test_the_slurm_driver_follows_requeues_results_and_jobs_that_left_the_queue(tmp_path, monkeypatch):
+    grid = cells(tmp_path, variants="jedi", games_="Breakout,Pong,Boxing")
+    for cell in grid[:2]:
+        finish(cell)
+    done, requeued, lost = (FakeJob(i, tmp_path, {c.name: 0 for c in grid}) for i in ("7_0", "7_1", "7_2"))
+    queue = iter([{"7_0": ("RUNNING", 0), "7_1": ("RUNNING", 0), "7_2": ("RUNNING", 0)},
+                  {"7_1": ("PENDING", 1), "7_2": ("RUNNING", 0)},
+                  {"7_1": ("RUNNING", 1)}])
+    seen: list[dict[str, str]] = []
+    monkeypatch.setattr(slurm_launcher, "queue_states", lambda ids: next(queue, {"7_1": ("RUNNING", 1)}))
+    monkeypatch.setattr(slurm_launcher, "POLL_S", 0.0)
+    monkeypatch.setattr(slurm_launcher, "GONE_GRACE_S", 0.0)
+    statuses = {cell: Status() for cell in grid}
+    display = SimpleNamespace(refresh=lambda: seen.append({c.game: s.label for c, s in statuses.items()}))
+    jobs = [slurm_launcher.Tracked(job, (cell,)) for job, cell in zip((done, requeued, lost), grid, strict=True)]
+    done.paths.result_pickle.write_bytes(b"")  # job 7_0 ends at once
+    original = display.refresh
+
+    def refresh() -> None:
+        original()
+        if len(seen) == 3:
+            requeued.paths.result_pickle.write_bytes(b"")  # 7_1 ends after its requeue
+    display.refresh = refresh
+    slurm_launcher.wait(jobs, statuses, display, slurm=True)
+    assert seen[0]["Pong"] == "running (job 7_1)" and seen[1]["Pong"] == "pending (job 7_1 pending, requeued 1x)"
+    assert seen[2]["Pong"] == "running (job 7_1, requeued 1x)"
+    assert [statuses[c].label for c in grid[:2]] == ["done", "done"]
+    assert statuses[grid[2]].state == FAILED and "job 7_2 left the queue without a result" in statuses[grid[2]].detail
