@@ -84,3 +84,14 @@ def test_a_checkpoint_by_name_or_by_path(tmp_path):
     assert checkpoint_path(run, str(tmp_path / "elsewhere.ckpt")) == tmp_path / "elsewhere.ckpt"  # a path stays one
     (tmp_path / "here.ckpt").write_bytes(b"")
     assert checkpoint_path(run, str(tmp_path / "here.ckpt")) == tmp_path / "here.ckpt"
+
+
+def test_a_save_removes_the_half_written_checkpoints_of_killed_fits_and_keeps_the_others(tmp_path):
+    stale = tmp_path / ".last.ckpt.tmp-999999"  # what a fit SIGKILLed inside a checkpoint write leaves
+    stale.write_bytes(b"half")
+    other = tmp_path / ".epoch=49.ckpt.tmp-999999"
+    other.write_bytes(b"half")
+    AtomicCheckpointIO().save_checkpoint({"step": 3}, tmp_path / "last.ckpt")
+    assert not stale.exists() and other.exists()  # only the temp files of the file just written
+    assert AtomicCheckpointIO().load_checkpoint(tmp_path / "last.ckpt") == {"step": 3}
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".epoch=49.ckpt.tmp-999999", "last.ckpt"]

@@ -37,6 +37,7 @@ class CheckpointWriteError(CheckpointError):
 class AtomicCheckpointIO(TorchCheckpointIO):
     """Writes `path.tmp` in the target's directory, fsyncs and renames, so a crash mid-save never leaves a
     truncated checkpoint (Lightning's default moves a temp file from /tmp, which is a copy across filesystems);
+    the temp files of earlier fits killed mid-save are removed (the run's lock makes this fit the only writer);
     loads only with `weights_only=True`."""
 
     def save_checkpoint(self, checkpoint: dict[str, Any], path: str | Path, storage_options: Any = None) -> None:
@@ -50,6 +51,8 @@ class AtomicCheckpointIO(TorchCheckpointIO):
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, path)
+            for stale in path.parent.glob(f".{path.name}.tmp-*"):  # a killed fit's half-written checkpoint
+                stale.unlink(missing_ok=True)
         except (OSError, RuntimeError) as e:  # torch.save raises a RuntimeError while handling the file's OSError
             error = e if isinstance(e, OSError) else e.__context__
             if not isinstance(error, OSError):
