@@ -5,21 +5,11 @@ from __future__ import annotations
 import torch
 
 from jedi.agent.agent import Agent
-from tests.models.tiny import random_batch, randomize_output_layer, tiny_dynamics
-
-
-def agent_pair() -> tuple[Agent, Agent]:
-    """An NCHW agent and an NHWC agent with the same weights."""
-    torch.manual_seed(0)
-    nchw = Agent(num_actions=3, dynamics=tiny_dynamics())
-    randomize_output_layer(nchw.world_model.dynamics)
-    nhwc = Agent(num_actions=3, dynamics=tiny_dynamics(), channels_last=True)
-    nhwc.load_state_dict(nchw.state_dict())
-    return nchw, nhwc
+from tests.models.tiny import agent_pair, random_batch, tiny_dynamics
 
 
 def test_every_conv_weight_is_stored_channels_last() -> None:
-    _, nhwc = agent_pair()
+    _, nhwc = agent_pair(channels_last=True)
     weights = [p for p in nhwc.parameters() if p.dim() == 4]
     assert weights, "the agent has conv weights"
     assert all(p.is_contiguous(memory_format=torch.channels_last) for p in weights)
@@ -29,7 +19,7 @@ def test_every_conv_weight_is_stored_channels_last() -> None:
 
 def test_the_latents_and_the_reward_end_loss_match_nchw() -> None:
     # the deterministic paths (E, R): the sampled ones (sigma, switching, actions) may flip on 1e-7 differences
-    nchw, nhwc = agent_pair()
+    nchw, nhwc = agent_pair(channels_last=True)
     batch = random_batch("reward_end", 4, 6)
     torch.testing.assert_close(nhwc.world_model.encode(batch["obs"]), nchw.world_model.encode(batch["obs"]),
                                rtol=1e-4, atol=1e-5)
@@ -39,7 +29,7 @@ def test_the_latents_and_the_reward_end_loss_match_nchw() -> None:
 
 
 def test_weights_trained_in_nhwc_load_into_an_nchw_agent_and_give_its_losses() -> None:
-    _, nhwc = agent_pair()
+    _, nhwc = agent_pair(channels_last=True)
     optimizer = torch.optim.SGD(nhwc.world_model.reward_end.parameters(), lr=0.1)
     loss, _ = nhwc.phase_loss(random_batch("reward_end", 4, 6, seed=1))
     loss.backward()

@@ -6,15 +6,22 @@
                                           #  "ratios": {...}}
     python tools/bench.py --variants jedi --repeats 5 --steps wm_update_s,imagine_s
     python tools/bench.py --variants jedi,jedi+channels_last   # NCHW against NHWC convs (`model.channels_last`)
+    python tools/bench.py --variants jedi,jedi+compile         # eager against torch.compile (`model.compile`)
+    python tools/bench.py --precision bf16-mixed               # the steps under bf16 autocast, as `jedi fit` runs them
 
 A variant is `jedi` (configs/jedi.yaml), the name of a file in configs/ablations/ (merged over configs/jedi.yaml),
-optionally with `+channels_last` (the same models with `model.channels_last: true`), or `diamond`: DIAMOND's own
-code (tools/bench_diamond.py), which needs `--diamond-src`. The imagined rollout is 15 steps of the imagination
+optionally with `+channels_last` (the same models with `model.channels_last: true`) and/or `+compile` (with
+`model.compile: true`, or with `--compile` the networks it lists), or `diamond`: DIAMOND's own code
+(tools/bench_diamond.py), which needs `--diamond-src`. The imagined rollout is 15 steps of the imagination
 stream (policy, 3 Euler steps of D, R) over 32 rows.
+`--precision bf16-mixed` runs every call of every step inside the autocast context of Lightning's precision
+plugin, the one `jedi fit --trainer.precision bf16-mixed` runs each training step in (backward and optimizer
+step included, as in the Agent's manual optimization).
 
 Each variant runs in two processes of its own, so its memory is its own. The first times the steps (median of
 `--repeats` calls after one warm-up call, which also counts the step's floating-point operations with
-`torch.utils.flop_counter`) and records `peak_rss_mb`, the process's peak RSS, and `peak_model_rss_mb`, that minus
+`torch.utils.flop_counter`; with `+compile` the warm-up call compiles, is timed as `compile_s` and counts no
+FLOPs) and records `peak_rss_mb`, the process's peak RSS, and `peak_model_rss_mb`, that minus
 the RSS after the imports. The second measures `peak_mem_mb`, the peak of live tensor memory from before the
 models are built through one call of each step, with every parameter's gradient and every optimizer's state
 already allocated as in any update after the first: CUDA's `max_memory_allocated` on a GPU, the same quantity
@@ -35,12 +42,14 @@ from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any
 
+from jedi.agent.compilation import COMPONENTS
+
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "configs" / "jedi.yaml"
 VARIANTS = {"jedi": [BASE]} | {p.stem: [BASE, p] for p in sorted((ROOT / "configs" / "ablations").glob("*.yaml"))}
-CHANNELS_LAST = "+channels_last"
+FLAGS = ("channels_last", "compile")  # `<variant>+<flag>`: the same models with `model.<flag>: true`
 DIAMOND = "diamond"
-CHOICES = [*VARIANTS, *(v + CHANNELS_LAST for v in VARIANTS), DIAMOND]
+PRECISIONS = ("32-true", "bf16-mixed")
 NUM_ACTIONS = 18
 BATCH = 32
 # Floors of the efficiency claims on this CPU, measured in one run: ratio name -> (bound, "min" or "max").
@@ -49,8 +58,22 @@ PIXEL_VS_DIAMOND = 1.1  # our pixel baseline's time over DIAMOND's code's, at mo
 STEPS = ("wm_update_s", "reward_update_s", "imagine_s", "actor_critic_update_s")
 
 
-def build_agent(configs: list[Path], channels_last: bool = False) -> Any:
-    """The Agent of the config files' merged `model` sections (jsonargparse, as `jedi fit` builds it), 18 actions."""
+def parse_variant(name: str) -> tuple[str, set[str]]:
+    """`jedi+channels_last+compile` -> ("jedi", {"channels_last", "compile"})."""
+    base, *flags = name.split("+")
+    return base, set(flags)
+
+
+def is_variant(name: str) -> bool:
+    """Whether `name` is a base variant with distinct known flags, or `diamond` alone."""
+    base, flags = parse_variant(name)
+    distinct = len(flags) == name.count("+")
+    return name == DIAMOND or (base in VARIANTS and distinct and flags <= set(FLAGS))
+
+
+def build_agent(configs: list[Path], channels_last: bool = False, compile: bool | list[str] = False) -> Any:
+    """The Agent of the config files' merged `model` sections (jsonargparse, as `jedi fit` builds it), 18 actions;
+    `channels_last` sets that model key to true, `compile` (true or a list of networks) `model.compile`."""
     import yaml
     from jsonargparse import ArgumentParser
 
@@ -65,6 +88,7 @@ def build_agent(configs: list[Path], channels_last: bool = False) -> Any:
     cfg.model.num_actions = NUM_ACTIONS
     cfg.model.dynamics.init_args.num_actions = NUM_ACTIONS
     cfg.model.channels_last = cfg.model.channels_last or channels_last
+    cfg.model.compile = cfg.model.compile or compile
     return parser.instantiate_classes(cfg).model
 
 
@@ -93,63 +117,102 @@ def benchmark_batches(device: Any) -> dict[str, dict[str, Any]]:
     return {p: random_batch(p, phases[p]["segment_length"], device) for p in phases}
 
 
-def build_variant(variant: str, device: Any, diamond_src: Path | None) -> tuple[Any, dict[str, Any], dict[str, Callable], dict]:
-    """(models, optimizers with schedulers per phase, one call of each step, parameter counts) of a variant."""
+def build_variant(variant: str, device: Any, diamond_src: Path | None, networks: list[str] | None = None
+                  ) -> tuple[Any, dict[str, Any], dict[str, Callable], dict]:
+    """(models, optimizers with schedulers per phase, one call of each step, parameter counts) of a variant;
+    `networks`: what `+compile` compiles (None: `model.compile: true`'s)."""
     batches = benchmark_batches(device)
     if variant == DIAMOND:
         import bench_diamond
 
         agent, optims, steps = bench_diamond.build(diamond_src, device, batches)
         return agent, optims, steps, bench_diamond.params(agent)
-    agent = build_agent(VARIANTS[variant.removesuffix(CHANNELS_LAST)], variant.endswith(CHANNELS_LAST)).to(device)
+    base, flags = parse_variant(variant)
+    compile = (networks or True) if "compile" in flags else False
+    agent = build_agent(VARIANTS[base], "channels_last" in flags, compile).to(device)
     optims = agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
     return agent, optims, make_steps(agent, optims, batches), params(agent)
 
 
-def measure(variant: str, repeats: int, only: Collection[str], diamond_src: Path | None) -> dict[str, Any]:
-    """Time the steps `only` of one variant in this process (one warm-up call each, its FLOPs counted), peak RSS."""
+def timed(fn: Callable[[], None], cuda: bool) -> float:
+    """Seconds of one call of `fn` (CUDA synchronised before and after)."""
     import torch
+
+    if cuda:
+        torch.cuda.synchronize()
+    start = time.perf_counter()
+    fn()
+    if cuda:
+        torch.cuda.synchronize()
+    return time.perf_counter() - start
+
+
+def in_precision(fn: Callable[[], None], precision: str, device: Any) -> Callable[[], None]:
+    """`fn` called inside the context Lightning's precision plugin runs a training step in (autocast for bf16-mixed)."""
+    from lightning.pytorch.plugins.precision import MixedPrecision
+
+    if precision == "32-true":
+        return fn
+    plugin = MixedPrecision(precision, device.type)
+
+    def step() -> None:
+        with plugin.train_step_context():
+            fn()
+    return step
+
+
+def measure(variant: str, repeats: int, only: Collection[str], diamond_src: Path | None, precision: str,
+            networks: list[str] | None = None) -> dict[str, Any]:
+    """Time the steps `only` of one variant in this process (one warm-up call each: its FLOPs counted, or with
+    `+compile` timed as its compilation), peak RSS."""
     from torch.utils.flop_counter import FlopCounterMode
 
     cuda, device = select_device()
     import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
-    _, _, steps, counts = build_variant(variant, device, diamond_src)
-    out: dict[str, Any] = {"flops": {}}
-    for name, fn in steps.items():
+    agent, _, steps, counts = build_variant(variant, device, diamond_src, networks)
+    compiled = "compile" in parse_variant(variant)[1]
+    out: dict[str, Any] = {"flops": {}, "compile_s": {}} if compiled else {"flops": {}}
+    for name, step in steps.items():
         if name not in only:
             continue
-        with FlopCounterMode(display=False) as flops:  # the warm-up call
-            fn()
-        out["flops"][name] = flops.get_total_flops()
-        times = []
-        for _ in range(repeats):
-            if cuda:
-                torch.cuda.synchronize()
-            start = time.perf_counter()
-            fn()
-            if cuda:
-                torch.cuda.synchronize()
-            times.append(time.perf_counter() - start)
-        out[name] = statistics.median(times)
+        fn = in_precision(step, precision, device)
+        if compiled:
+            out["compile_s"][name] = timed(fn, cuda)  # the warm-up call compiles what the step calls
+        else:
+            with FlopCounterMode(display=False) as flops:  # the warm-up call
+                fn()
+            out["flops"][name] = flops.get_total_flops()
+        out[name] = statistics.median(timed(fn, cuda) for _ in range(repeats))
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     out["peak_rss_mb"] = rss_mb
     out["peak_model_rss_mb"] = rss_mb - import_rss_mb  # what the models, optimizer states and steps added to the RSS
     out["params"] = counts
-    out["device"] = torch.cuda.get_device_name() if cuda else f"cpu ({torch.get_num_threads()} threads)"
+    out["device"] = device_name(cuda)
+    out["precision"] = precision
+    if compiled:
+        out["compiled"] = list(agent.compiled)
     return out
 
 
-def measure_tensor_memory(variant: str, only: Collection[str], diamond_src: Path | None) -> dict[str, float]:
+def device_name(cuda: bool) -> str:
+    """The GPU's name, or `cpu (N threads)`."""
+    import torch
+
+    return torch.cuda.get_device_name() if cuda else f"cpu ({torch.get_num_threads()} threads)"
+
+
+def measure_tensor_memory(variant: str, only: Collection[str], diamond_src: Path | None, precision: str,
+                          networks: list[str] | None = None) -> dict[str, float]:
     """Peak live tensor memory of one variant: building it and one call of each step `only`, in training's steady state."""
     from tensor_memory import TensorPeak
 
     cuda, device = select_device()
     with TensorPeak(cuda) as tensors:  # from before the models exist
-        models, optims, steps, _ = build_variant(variant, device, diamond_src)
+        models, optims, steps, _ = build_variant(variant, device, diamond_src, networks)
         prime(models, optims)
         for name, fn in steps.items():
             if name in only:
-                fn()
+                in_precision(fn, precision, device)()
     return {"peak_mem_mb": tensors.mb}
 
 
@@ -224,11 +287,13 @@ def speedups(slow: dict[str, Any], fast: dict[str, Any], prefix: str = "") -> di
 
 
 def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
-    """JEDI against pixel_diffusion (speed-ups, FLOP ratios, memory fractions), pixel against DIAMOND, NHWC over NCHW."""
+    """JEDI against pixel_diffusion (speed-ups, FLOP ratios, memory fractions), pixel against DIAMOND, each flagged
+    variant (NHWC, compiled) against its plain one."""
     out = {}
     for name in results:
-        if name.endswith(CHANNELS_LAST) and name.removesuffix(CHANNELS_LAST) in results:
-            out |= speedups(results[name.removesuffix(CHANNELS_LAST)], results[name], f"{name}:")
+        base, flags = parse_variant(name)
+        if flags and base in results:  # a flagged variant against its plain one
+            out |= speedups(results[base], results[name], f"{name}:")
     if {"jedi", "pixel_diffusion"} <= results.keys():
         jedi, pixel = results["jedi"], results["pixel_diffusion"]
         out |= speedups(pixel, jedi)
@@ -265,11 +330,17 @@ def table(results: dict[str, dict[str, Any]]) -> str:
         cells = [f"{results[n]['flops'][key] / 1e9:>{width - 7}.1f} GFLOP" if key in results[n].get("flops", {}) else
                  f"{'-':>{width}}" for n in names]
         lines.append(f"{'  ' + label.split(',')[0] + ' FLOPs':<28}" + "".join(cells))
+    for key, label in rows[:4]:
+        if any(key in r.get("compile_s", {}) for r in results.values()):
+            cells = [f"{results[n]['compile_s'][key]:>{width}.1f}" if key in results[n].get("compile_s", {}) else
+                     f"{'-':>{width}}" for n in names]
+            lines.append(f"{'  ' + label.split(',')[0] + ' compile, s':<28}" + "".join(cells))
     for component in ("encoder", "denoiser", "reward_end", "actor_critic", "decoder"):
         if any(component in r["params"] for r in results.values()):
             cells = [f"{results[n]['params'].get(component, 0) / 1e6:>{width - 1}.2f}M" for n in names]
             lines.append(f"{'params ' + component:<28}" + "".join(cells))
-    lines.append(f"device: {next(iter(results.values()))['device']}")
+    first = next(iter(results.values()))
+    lines.append(f"device: {first['device']}, precision {first.get('precision', '32-true')}")
     for name, value in ratios(results).items():
         bound = target_of(name)
         verdict = "" if bound is None else (f"  (target {'>=' if bound[1] == 'min' else '<='} {bound[0]:g}: "
@@ -278,14 +349,13 @@ def table(results: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def checked_list(choices: Any, what: str) -> Any:
-    """An argparse type: `a,b` -> the names, each one of `choices` (a one-line error naming the unknown ones)."""
+def checked_list(valid: Callable[[str], bool], what: str, choices: str) -> Any:
+    """An argparse type: `a,b` -> the names, each `valid` (a one-line error naming the unknown ones and `choices`)."""
     def parse(text: str) -> list[str]:
         names = [n.strip() for n in text.split(",") if n.strip()]
-        unknown = [n for n in names if n not in choices]
+        unknown = [n for n in names if not valid(n)]
         if unknown or not names:
-            raise argparse.ArgumentTypeError(f"unknown {what}(s) {', '.join(unknown) or text!r}; "
-                                             f"choose from {', '.join(choices)}")
+            raise argparse.ArgumentTypeError(f"unknown {what}(s) {', '.join(unknown) or text!r}; choose from {choices}")
         return names
     return parse
 
@@ -293,38 +363,48 @@ def checked_list(choices: Any, what: str) -> Any:
 def main() -> int:
     """Run every requested variant in its own processes and print JSON or a table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--variants", type=checked_list(CHOICES, "variant"), default=["jedi", "pixel_diffusion"],
-                   help=f"comma-separated, of: {', '.join(VARIANTS)}, each optionally with {CHANNELS_LAST}, and "
-                        f"{DIAMOND} (DIAMOND's code, with --diamond-src) (default: jedi,pixel_diffusion)")
+    listing = f"{', '.join(VARIANTS)}, each optionally with {' and/or '.join('+' + f for f in FLAGS)}, and {DIAMOND}"
+    p.add_argument("--variants", type=checked_list(is_variant, "variant", listing), default=["jedi", "pixel_diffusion"],
+                   help=f"comma-separated, of: {listing} (DIAMOND's code, with --diamond-src) (default: jedi,pixel_diffusion)")
     p.add_argument("--repeats", type=int, default=3, help="timed calls per step (after one warm-up call)")
-    p.add_argument("--steps", type=checked_list(STEPS, "step"), default=STEPS,
+    p.add_argument("--steps", type=checked_list(STEPS.__contains__, "step", ", ".join(STEPS)), default=STEPS,
                    help=f"comma-separated, of: {', '.join(STEPS)} (default: all)")
+    p.add_argument("--precision", choices=PRECISIONS, default="32-true",
+                   help="32-true (default) or bf16-mixed: every step under bf16 autocast, as `jedi fit` runs it")
+    p.add_argument("--compile", type=checked_list(COMPONENTS.__contains__, "network", ", ".join(COMPONENTS)),
+                   help="comma-separated networks a +compile variant compiles (default: those of model.compile: true)")
     p.add_argument("--diamond-src", type=Path, help="DIAMOND's source tree (eloialonso/diamond), for the diamond variant")
     p.add_argument("--no-memory", action="store_true", help="skip the tensor-memory pass (one more call of each step)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--output", type=Path, help="also write that JSON object to this file")
     p.add_argument("--worker", help=argparse.SUPPRESS)  # internal: measure one variant in this process
     p.add_argument("--tensor-memory", action="store_true", help=argparse.SUPPRESS)  # internal: the worker's memory pass
     a = p.parse_args()
     if DIAMOND in a.variants and a.diamond_src is None:
         p.error(f"the {DIAMOND} variant needs --diamond-src")
     if a.worker:
-        out = (measure_tensor_memory(a.worker, a.steps, a.diamond_src) if a.tensor_memory
-               else measure(a.worker, a.repeats, a.steps, a.diamond_src))
+        out = (measure_tensor_memory(a.worker, a.steps, a.diamond_src, a.precision, a.compile) if a.tensor_memory
+               else measure(a.worker, a.repeats, a.steps, a.diamond_src, a.precision, a.compile))
         print(json.dumps(out))
         return 0
     results = {}
-    extra_args = ["--diamond-src", str(a.diamond_src)] if a.diamond_src else []
+    extra_args = (["--diamond-src", str(a.diamond_src)] if a.diamond_src else []) + (
+        ["--compile", ",".join(a.compile)] if a.compile else [])
     for variant in a.variants:
         results[variant] = {}
         for extra in ([], *([] if a.no_memory else [["--tensor-memory"]])):  # timings, then the tensor peak
             print(f"bench: {variant} {'memory' if extra else 'timing'} ...", file=sys.stderr, flush=True)
-            done = subprocess.run([sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats),
-                                   "--steps", ",".join(a.steps), *extra_args, *extra], capture_output=True, text=True, cwd=ROOT)
+            command = [sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats), "--steps", ",".join(a.steps),
+                       "--precision", a.precision, *extra_args, *extra]
+            done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
             if done.returncode:
                 print(f"bench: variant {variant} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
                 return 1
             results[variant] |= json.loads(done.stdout.strip().splitlines()[-1])
-    print(json.dumps(results | {"ratios": ratios(results)}, indent=2) if a.json else table(results))
+    report = json.dumps(results | {"ratios": ratios(results)}, indent=2)
+    if a.output:
+        a.output.write_text(report + "\n")
+    print(report if a.json else table(results))
     return 0
 
 

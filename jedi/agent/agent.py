@@ -14,6 +14,7 @@ import lightning as L
 import torch
 
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent.compilation import Component, compile_networks
 from jedi.agent.policy import AgentPolicy
 from jedi.agent.world_model import RewardEndConfig, WorldModel, WorldModelOptim
 from jedi.datamodules.phases import PHASES
@@ -36,7 +37,8 @@ class Agent(L.LightningModule):
 
     `method` names the run in scores.json (default: the dynamics plugin's, e.g. "JEDI"); ablation configs set it.
     `channels_last` stores every conv weight, and so every conv activation, as NHWC (docs/benchmarks.md has its
-    speed); off by default, the NCHW layout of DIAMOND's code.
+    speed); off by default, the NCHW layout of DIAMOND's code. `compile` applies `torch.compile` in place to
+    D's network, E and R (`true`) or to the listed networks (`jedi.agent.compilation`); the state dict is the same.
     Batches come from `OnlineReplayDataModule` tagged with their phase; each phase has its own optimizer,
     warm-up schedule and grad-norm clip. The world model is frozen (no gradient) during actor-critic updates.
 
@@ -50,6 +52,8 @@ class Agent(L.LightningModule):
         actor_critic: the actor-critic's size, imagination horizon, λ-return and loss weights, and optimizer.
         method: the name of the run in scores.json (default: the dynamics plugin's, e.g. "JEDI").
         channels_last: store conv weights and activations as NHWC (faster on CPU with oneDNN); false: NCHW.
+        compile: `torch.compile` the networks: false (eager), true (D's network, E and R: `denoiser`, `encoder`,
+            `reward_end`, those the plugin has) or a list of them and `actor_critic`.
     """
 
     def __init__(
@@ -61,12 +65,13 @@ class Agent(L.LightningModule):
         actor_critic: ActorCriticConfig | None = None,
         method: str | None = None,
         channels_last: bool = False,
+        compile: bool | list[Component] = False,
     ) -> None:
         super().__init__()
         dynamics = dynamics if dynamics is not None else LatentDiffusion(num_actions)
         arguments = {"num_actions": num_actions, "dynamics": dynamics, "reward_end": reward_end,
                      "world_model_optim": world_model_optim, "actor_critic": actor_critic, "method": method,
-                     "channels_last": channels_last}
+                     "channels_last": channels_last, "compile": compile}
         self.save_hyperparameters({key: config_value(v) for key, v in arguments.items()} | {"_instantiator": INSTANTIATOR})
         self.automatic_optimization = False
         self.world_model = WorldModel(dynamics, num_actions, reward_end, world_model_optim)
@@ -79,6 +84,9 @@ class Agent(L.LightningModule):
         self._logs: dict[str, list[float]] = defaultdict(list)
         if channels_last:
             self.to(memory_format=torch.channels_last)
+        networks = {"denoiser": getattr(dynamics, "denoiser", None), "encoder": getattr(dynamics, "encoder", None),
+                    "reward_end": self.world_model.reward_end, "actor_critic": self.actor_critic.net}
+        self.compiled = compile_networks(networks, compile)
 
     def configure_optimizers(self) -> tuple[list[torch.optim.Optimizer], list[Any]]:
         """One optimizer and warm-up scheduler per phase, in PHASES order."""

@@ -14,6 +14,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI, SaveConfigCallback
 
 from jedi.agent.agent import Agent
+from jedi.agent.compilation import CompileError
 from jedi.cli.lightning_private import CheckpointHparamsErrors
 from jedi.cli.parse_errors import ConfigError, error_line, parser_keys
 from jedi.cli.print_config import print_config, split_print_config
@@ -180,7 +181,7 @@ def main(argv: list[str]) -> int:
     except (CheckpointWriteError, StorageFullError) as e:
         print(f"{command}: error: {e}{RESUME_HINT}", file=sys.stderr)
         return 1
-    except (CheckpointError, OneDeviceError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
+    except (CheckpointError, CompileError, OneDeviceError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
         print(f"{command}: error: {e}", file=sys.stderr)
         return 2
     except OSError as e:

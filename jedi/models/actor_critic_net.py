@@ -6,6 +6,7 @@ import torch
 from torch import nn
 
 from jedi.models.blocks import init_lstm
+from jedi.models.precision import float32_region
 
 CellState = tuple[torch.Tensor, torch.Tensor]  # (h, c), each (B, lstm_dim)
 
@@ -31,6 +32,8 @@ class ActorCriticNet(nn.Module):
         return zeros, zeros.clone()
 
     def forward(self, state_t: torch.Tensor, hx: CellState) -> tuple[torch.Tensor, torch.Tensor, CellState]:
-        """One step: s_t (B, ...) -> policy logits (B, A), value (B,), next (h, c)."""
-        h, c = self.lstm(self.encoder(state_t), hx)  # (B, lstm_dim) each
-        return self.policy(h), self.value(h).squeeze(-1), (h, c)
+        """One step: s_t (B, ...) -> policy logits (B, A), value (B,), next (h, c); the LSTM and heads in float32."""
+        x = self.encoder(state_t)  # (B, in_features)
+        with float32_region(x):  # recurrent state, logits and values are never rounded to bfloat16
+            h, c = self.lstm(x.float(), hx)  # (B, lstm_dim) each
+            return self.policy(h), self.value(h).squeeze(-1), (h, c)

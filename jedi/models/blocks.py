@@ -7,6 +7,8 @@ import math
 import torch
 from torch import nn
 
+from jedi.models.precision import float32_region
+
 GN_GROUP_SIZE = 32  # channels per group
 GN_EPS = 1e-5
 ATTN_HEAD_DIM = 8
@@ -127,7 +129,10 @@ class ResBlock(nn.Module):
 
 
 class FourierFeatures(nn.Module):
-    """[cos(2 pi w x), sin(2 pi w x)] with fixed random frequencies w ~ N(0, 1): (B,) -> (B, dim)."""
+    """[cos(2 pi w x), sin(2 pi w x)] with fixed random frequencies w ~ N(0, 1): (B,) -> (B, dim), in float32.
+
+    Outside autocast: a bfloat16 product 2 pi w x would shift the phases by up to 0.1 rad (docs/training.md).
+    """
 
     def __init__(self, dim: int) -> None:
         super().__init__()
@@ -137,8 +142,9 @@ class FourierFeatures(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B,) -> (B, dim)."""
-        f = 2 * math.pi * x[:, None] @ self.weight  # (B, dim / 2)
-        return torch.cat([f.cos(), f.sin()], dim=-1)
+        with float32_region(x):
+            f = 2 * math.pi * x.float()[:, None] @ self.weight  # (B, dim / 2)
+            return torch.cat([f.cos(), f.sin()], dim=-1)
 
 
 def init_lstm(lstm: nn.LSTM | nn.LSTMCell) -> None:

@@ -52,8 +52,11 @@ class DenoiserNet(nn.Module):
         nn.init.zeros_(self.conv_out.weight)
 
     def forward(self, x_in: torch.Tensor, c_noise: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """x_in = c_in * x_sigma (B, C, H, W), c_noise (B,), x_cond (B, n, C, H, W), actions (B, n) -> F (B, C, H, W)."""
+        """x_in = c_in * x_sigma (B, C, H, W), c_noise (B,), x_cond (B, n, C, H, W), actions (B, n) -> F (B, C, H, W).
+
+        F is float32 under autocast too: EDM's preconditioning and the loss combine it with float32 sigmas.
+        """
         cond = self.condition(c_noise, actions)  # (B, cond_dim)
         x = self.conv_in(torch.cat([x_cond.flatten(1, 2), x_in], dim=1))  # (B, channels[0], H, W)
         x = self.unet(x, cond)  # (B, channels[0], H, W)
-        return self.conv_out(nn.functional.silu(self.norm_out(x)))  # (B, C, H, W)
+        return self.conv_out(nn.functional.silu(self.norm_out(x))).float()  # (B, C, H, W)

@@ -47,6 +47,6 @@ class Encoder(nn.Module):
         self.clamp = clamp
 
     def forward(self, pixels: torch.Tensor) -> torch.Tensor:
-        """(B, 3, 64, 64) pixels in [-1, 1] -> (B, 16, 8, 8) latents z."""
-        z = self.net(pixels)  # (B, 16, 8, 8)
+        """(B, 3, 64, 64) pixels in [-1, 1] -> (B, 16, 8, 8) latents z, float32 under autocast too (they are states)."""
+        z = self.net(pixels).float()  # (B, 16, 8, 8)
         return z if self.clamp is None else soft_clamp(z, self.clamp)

@@ -6,6 +6,7 @@ import torch
 from torch import nn
 
 from jedi.models.blocks import Downsample, ResBlock, conv3x3, init_lstm
+from jedi.models.precision import float32_region
 
 LSTMState = tuple[torch.Tensor, torch.Tensor]  # (h, c), each (1, B, hidden)
 
@@ -59,8 +60,9 @@ class RewardEndModel(nn.Module):
                 x = block(x, cond)
         for block in self.attention:
             x = block(x, cond)
-        out, state = self.lstm(x.reshape(b, t, -1), state)  # (B, T, lstm_dim)
-        logits = self.head(out)  # (B, T, 5)
+        with float32_region(x):  # the recurrent state and the logits in float32 (jedi.models.precision)
+            out, state = self.lstm(x.reshape(b, t, -1).float(), state)  # (B, T, lstm_dim)
+            logits = self.head(out)  # (B, T, 5)
         return logits[..., :3], logits[..., 3:], state
 
 

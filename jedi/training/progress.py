@@ -13,6 +13,7 @@ from collections import defaultdict
 from typing import Any, Literal
 
 import lightning as L
+import torch
 from lightning.pytorch.callbacks import TQDMProgressBar
 
 from jedi.training.collector import find_collector
@@ -131,11 +132,18 @@ class Progress(TQDMProgressBar):
         return ({"env": env} if env else {}) | ({"loss": f"{self._loss:.3f}"} if self._loss is not None else {})
 
     def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        """Print the epoch's summary line."""
+        """Log the epoch's time, its seconds in each phase's updates (and on CUDA the run's peak GPU memory so far);
+        print the epoch's summary line."""
         super().on_train_epoch_end(trainer, pl_module)
         elapsed = time.perf_counter() - self._start
         self._durations.append(elapsed)
         pl_module.log("time/epoch_s", elapsed, on_step=False, on_epoch=True)
+        for phase, seconds in self._update_s.items():
+            if phase:
+                pl_module.log(f"time/{phase}_s", seconds, on_step=False, on_epoch=True)
+        if pl_module.device.type == "cuda":  # torch.cuda.max_memory_allocated: the peak of live tensors, in MiB
+            peak = torch.cuda.max_memory_allocated(pl_module.device) / 2**20
+            pl_module.log("memory/gpu_peak_mb", peak, on_step=False, on_epoch=True)
         epoch = trainer.current_epoch + 1
         if epoch % self.every_n_epochs and epoch != trainer.max_epochs:
             return

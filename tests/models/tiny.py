@@ -16,6 +16,18 @@ def tiny_dynamics(num_actions: int = 3, **kwargs) -> LatentDiffusion:
     return LatentDiffusion(num_actions, **args)
 
 
+def agent_pair(**options) -> tuple:
+    """A default tiny Agent and one built with `options` (`channels_last`, `compile`), with the same weights."""
+    from jedi.agent.agent import Agent
+
+    torch.manual_seed(0)
+    plain = Agent(num_actions=3, dynamics=tiny_dynamics())
+    randomize_output_layer(plain.world_model.dynamics)
+    other = Agent(num_actions=3, dynamics=tiny_dynamics(), **options)
+    other.load_state_dict(plain.state_dict())
+    return plain, other
+
+
 def random_batch(phase: str, batch: int, length: int, num_actions: int = 3, seed: int = 0) -> dict:
     """A batch as OnlineReplayDataModule yields it, filled with random frames, actions, rewards and ends."""
     g = torch.Generator().manual_seed(seed)
