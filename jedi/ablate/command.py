@@ -168,7 +168,8 @@ def slurm_options(args: argparse.Namespace) -> SlurmOptions:
     return SlurmOptions(partition=args.partition, time_min=parse_time(args.time) if args.time else defaults.time_min,
                         share=gpu_share(args.gpus_per_cell, args.cells_per_gpu),
                         cpus_per_cell=int(args.cpus_per_cell or defaults.cpus_per_cell),
-                        mem_mb=parse_mem(args.mem) if args.mem else None, sbatch=tuple(args.sbatch or ()),
+                        mem_mb=parse_mem(args.mem) if args.mem else None,
+                        sbatch=tuple(parse_sbatch(tuple(args.sbatch or ())).items()),
                         max_requeues=defaults.max_requeues if args.max_requeues is None else args.max_requeues,
                         executor=args.slurm_executor or defaults.executor, folder=args.out.resolve() / SUBMITIT_DIR)
 
@@ -232,7 +233,6 @@ def run(args: argparse.Namespace, extra: list[str]) -> int:
     elif args.launcher == "slurm":
         import_submitit()
         slurm_options(args)  # --time, --mem, --sbatch parse
-        parse_sbatch(tuple(args.sbatch or ()))
     out = args.out.resolve()
     if args.report and args.variants is None:
         if not out.is_dir():

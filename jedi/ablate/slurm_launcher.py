@@ -39,7 +39,7 @@ class SlurmOptions:
     share: GpuShare = GpuShare()  # gpus None: 1 GPU a job where the partition's nodes have GPUs
     cpus_per_cell: int = 2
     mem_mb: int | None = None  # per cell; None: the partition's default
-    sbatch: tuple[str, ...] = ()  # extra #SBATCH options, `--account=lab` or `--exclusive`
+    sbatch: tuple[tuple[str, Any], ...] = ()  # extra #SBATCH options, parsed (`parse_sbatch`): (("account", "lab"),)
     max_requeues: int = 3  # time-outs a job may be requeued after (preemptions requeue without limit)
     executor: str = "slurm"
     folder: Path = field(default=Path("runs/ablate/.submitit"))
@@ -146,7 +146,7 @@ def make_executor(submitit: ModuleType, options: SlurmOptions, cells_per_job: in
     if options.mem_mb is not None:
         parameters["mem"] = f"{options.mem_mb * cells_per_job}M"
     if options.sbatch:
-        parameters["additional_parameters"] = parse_sbatch(options.sbatch)
+        parameters["additional_parameters"] = dict(options.sbatch)
     executor.update_parameters(**parameters)
     return executor
 
