@@ -40,6 +40,8 @@ collector:
   first_epoch_max_steps: 500
   first_epoch_min_rewards: 10
   epsilon: 0.2                    # DIAMOND's 0.01 left R blind to catches the policy never made (docs/catch.md)
+periodic_checkpoint:
+  every_n_epochs: 5              # epoch0005.ckpt, epoch0010.ckpt, ... beside last.ckpt (jedi dream --ckpt epoch0010)
 evaluation:
   episodes: 100
   num_envs: 10

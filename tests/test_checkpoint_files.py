@@ -43,7 +43,8 @@ def test_last_every_epoch_and_the_periodic_files_every_n_epochs(tmp_path):
     trainer.fit(BoringModel())
     assert [*seen, last_epoch()] == [0, 1, 2, 3, 4]  # after every epoch, last.ckpt holds the epoch just ended
     files = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
-    assert files == ["epoch0001.ckpt", "epoch0003.ckpt", "last.ckpt"]  # no last-v1.ckpt, no temp files left
+    # after the 2nd and the 4th epoch, named as the progress lines count epochs; no last-v1.ckpt, no temp files left
+    assert files == ["epoch0002.ckpt", "epoch0004.ckpt", "last.ckpt"]
 
 
 def test_ckpt_path_last_resumes_from_last_ckpt(tmp_path):
@@ -80,7 +81,7 @@ def test_lightning_still_reads_ckpt_path_between_parsing_and_instantiation():
 def test_a_checkpoint_by_name_or_by_path(tmp_path):
     run = tmp_path / "run"
     assert checkpoint_path(run, "last") == run / "checkpoints" / "last.ckpt"
-    assert checkpoint_path(run, "epoch0009.ckpt") == run / "checkpoints" / "epoch0009.ckpt"
+    assert checkpoint_path(run, "epoch0010.ckpt") == run / "checkpoints" / "epoch0010.ckpt"
     assert checkpoint_path(run, str(tmp_path / "elsewhere.ckpt")) == tmp_path / "elsewhere.ckpt"  # a path stays one
     (tmp_path / "here.ckpt").write_bytes(b"")
     assert checkpoint_path(run, str(tmp_path / "here.ckpt")) == tmp_path / "here.ckpt"

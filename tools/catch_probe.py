@@ -1,7 +1,7 @@
 """Probe a trained Catch run per ball column: the policy's test return, and what R predicts for a catch and a miss.
 
     python tools/catch_probe.py RUN [--ckpt last] [--episodes 100] [--json]
-    python tools/catch_probe.py RUN --ckpt epoch0009      # the periodic checkpoint after the 10th epoch
+    python tools/catch_probe.py RUN --ckpt epoch0010      # the periodic checkpoint after the 10th epoch
 
 For each of Catch's 5 columns: the mean test return of the run's policy (`jedi evaluate`'s episodes, seeds
 0..episodes-1, grouped by the column the ball falls in), and R's probability of reward +1 on the final step of

@@ -2,7 +2,7 @@
 
     python tools/open_loop.py runs/Catch-seed1                          # the config's schedule, 200 segments
     python tools/open_loop.py runs/Catch-seed1 --schedules 3:0.002,2:0.283,1:0.002 --json
-    python tools/open_loop.py runs/Catch-seed1 --ckpt epoch0009      # a periodic checkpoint, with its replay
+    python tools/open_loop.py runs/Catch-seed1 --ckpt epoch0010      # a periodic checkpoint, with its replay
 
 From each of `--segments` random real segments, D is conditioned on the first `num_conditioning` encoded frames
 and the real actions and imagines the next `--steps` latents open loop (each from its own earlier predictions);

@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jedi dream", description="Roll a run's world model forward from real replay "
                                 "contexts and write, side by side, the real continuation and the imagined frames.")
     p.add_argument("run", type=Path, help="a run directory (config.yaml, checkpoints/, replay/)")
-    p.add_argument("--ckpt", default="last", help="checkpoint: a name in RUN/checkpoints (last, epoch0009) or a path")
+    p.add_argument("--ckpt", default="last", help="checkpoint: a name in RUN/checkpoints (last, epoch0010) or a path")
     p.add_argument("--horizon", type=int, default=15, help="imagined steps (default: %(default)s, DIAMOND's horizon)")
     p.add_argument("--contexts", type=int, default=4, help="real contexts dreamt from, one row each (default: %(default)s)")
     p.add_argument("--actions", default="policy",

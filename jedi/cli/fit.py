@@ -28,6 +28,7 @@ from jedi.datamodules.storage import StorageFullError
 from jedi.games import UnknownGameError, num_actions
 from jedi.run.checkpoints import CheckpointError, CheckpointWriteError, PeriodicCheckpoint
 from jedi.run.configs import ConfigNotFoundError, resolve_config
+from jedi.run.existing import ExistingRunError, clear_run, refuse_existing_run
 from jedi.run.lock import RunLockedError, lock_run
 from jedi.run.resources import cpu_threads, limit_gpu_memory
 from jedi.training.collector import EnvCollector
@@ -119,14 +120,22 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
     def before_instantiate_classes(self) -> None:
         """Fill in the run's values (`resolve_run_config`); print them for `--print_config`, else lock the run.
 
-        `fit` locks the run directory first: a second fit on it ends with a one-line error before touching it.
+        `fit` locks the run directory first: a second fit on it ends with a one-line error before touching it. A fresh
+        fit (no `--ckpt_path`) where the directory holds a run is refused, untouched, unless `--overwrite true`, which
+        clears it once the lock is held.
         """
         cfg = self.config[self.subcommand] if self.subcommand else self.config
         resolve_checked_config(cfg)
         if self.print_config_options is not None:
             print_config(self._parser(self.subcommand), cfg, self.print_config_options)
         if self.subcommand == "fit":
-            self.run_lock = lock_run(Path(cfg.trainer.default_root_dir))  # held until this process ends
+            root = Path(cfg.trainer.default_root_dir)
+            fresh = cfg.get("ckpt_path") is None
+            if fresh and not cfg.get("overwrite"):
+                refuse_existing_run(root, cfg.trainer.max_epochs, cfg.collector.budget)
+            self.run_lock = lock_run(root)  # held until this process ends
+            if fresh and cfg.get("overwrite"):
+                clear_run(root)
 
 
 PARSER_KWARGS = {"prog": "jedi", "parser_mode": "omegaconf", "exit_on_error": False, "allow_abbrev": False}
@@ -181,7 +190,8 @@ def main(argv: list[str]) -> int:
     except (CheckpointWriteError, StorageFullError) as e:
         print(f"{command}: error: {e}{RESUME_HINT}", file=sys.stderr)
         return 1
-    except (CheckpointError, CompileError, OneDeviceError, PhaseError, ReplayError, RunLockedError, UnknownGameError) as e:
+    except (CheckpointError, CompileError, ExistingRunError, OneDeviceError, PhaseError, ReplayError, RunLockedError,
+            UnknownGameError) as e:
         print(f"{command}: error: {e}", file=sys.stderr)
         return 2
     except OSError as e:

@@ -11,6 +11,8 @@ from lightning.pytorch.utilities.rank_zero import rank_zero_module
 
 # Logged by every Trainer whose loggers include no LitLogger (Lightning's logger connector).
 LITLOGGER_TIP = "💡 Tip: For seamless cloud logging and experiment tracking"
+# Logged by `seed_everything` on every start: the seed is the config's `seed_everything` (and the run directory's name).
+SEED_LOGGER, SEED_SET = "lightning.fabric.utilities.seed", "Seed set to"
 # (message regex, category) of warnings Lightning raises on every fit, each about Lightning's code or a case ours is not.
 LIGHTNING_WARNINGS = (
     # Lightning's own _pytree builds torch's deprecated LeafSpec when it flattens the train dataloader.
@@ -36,10 +38,11 @@ class DropPrefix(logging.Filter):
 
 @contextmanager
 def quiet_lightning() -> Iterator[None]:
-    """Within: no litlogger tip and none of LIGHTNING_WARNINGS; every other message as usual."""
-    tip = DropPrefix(LITLOGGER_TIP)
+    """Within: no litlogger tip, no "Seed set to N" and none of LIGHTNING_WARNINGS; every other message as usual."""
+    tip, seed = DropPrefix(LITLOGGER_TIP), DropPrefix(SEED_SET)
     logger = rank_zero_module.log  # the logger `rank_zero_info` writes to
     logger.addFilter(tip)
+    logging.getLogger(SEED_LOGGER).addFilter(seed)
     try:
         with warnings.catch_warnings():
             for message, category in LIGHTNING_WARNINGS:
@@ -47,3 +50,4 @@ def quiet_lightning() -> Iterator[None]:
             yield
     finally:
         logger.removeFilter(tip)
+        logging.getLogger(SEED_LOGGER).removeFilter(seed)

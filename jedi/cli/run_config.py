@@ -108,10 +108,13 @@ def derived_values(root: Path, wandb: Namespace | None = None) -> dict[str, Any]
 
 
 def portable(cfg: Namespace) -> Namespace:
-    """A copy of a resolved config without the values derived from its run directory: a run's `config.yaml`, which
-    reused with another `trainer.default_root_dir` derives them for that directory instead of writing into this one."""
+    """A copy of a resolved config without the values derived from its run directory, and with `overwrite` false: a
+    run's `config.yaml`, which reused with another `trainer.default_root_dir` derives them for that directory instead
+    of writing into this one, and never deletes a run."""
     out = cfg.clone()
     for key, value in derived_values(Path(out.trainer.default_root_dir), out.get("wandb")).items():
         if out[key] == value:
             out[key] = None
+    if out.get("overwrite"):
+        out.overwrite = False  # the saved config never deletes a run when it is used again
     return out

@@ -41,7 +41,28 @@ def collected_steps(checkpoint: dict[str, Any]) -> int:
 
 
 class JediTrainer(L.Trainer):
-    """A Trainer whose `evaluate` method is the `jedi evaluate` subcommand."""
+    """A Trainer whose `evaluate` method is the `jedi evaluate` subcommand, and whose `fit` takes `overwrite`."""
+
+    def fit(
+        self,
+        model: L.LightningModule,
+        train_dataloaders: Any = None,
+        val_dataloaders: Any = None,
+        datamodule: L.LightningDataModule | None = None,
+        ckpt_path: str | Path | None = None,
+        weights_only: bool | None = None,
+        overwrite: bool = False,
+    ) -> None:
+        """Lightning's fit; a fresh fit (no `ckpt_path`) in a run directory that holds a run is refused before it starts.
+
+        Args:
+            ckpt_path: the checkpoint to resume from: `last` (the run's newest), a name in the run's `checkpoints/`
+                (`epoch0010`) or a path; none: a fresh run.
+            weights_only: accepted for Lightning's signature; checkpoints are always loaded with `weights_only=True`.
+            overwrite: start a fresh run even where the run directory holds one, deleting its checkpoints, replay,
+                logs and scores first; without it such a fit is refused (resume with `--ckpt_path last`).
+        """
+        super().fit(model, train_dataloaders, val_dataloaders, datamodule, ckpt_path, weights_only)
 
     def evaluate(
         self,
@@ -54,20 +75,23 @@ class JediTrainer(L.Trainer):
         seed: int = 0,
         output: str | None = None,
         weights_only: bool | None = None,
+        overwrite: bool = False,
     ) -> dict[str, Any]:
         """Run `episodes` test episodes (the Atari100k protocol) with the checkpoint's policy; write scores.json and GIFs.
 
         Args:
-            ckpt_path: checkpoint to evaluate: a name in the run's `checkpoints/` (`last`, `epoch0009`) or a path;
+            ckpt_path: checkpoint to evaluate: a name in the run's `checkpoints/` (`last`, `epoch0010`) or a path;
                 a DIAMOND agent's state dict (`agent_versions/agent_epoch_*.pt` of DIAMOND's code) is evaluated with
                 the pixel_diffusion plugin.
             episodes: number of test episodes (the paper: 100).
             num_envs: environments run in parallel, the policy batched over them.
             record: save the first `record` test episodes as animated GIFs in `<run>/episodes/`.
             seed: episode k is reset with seed `seed + k`; the policy's sampling is seeded with it too.
-            output: where to write the score JSON (default `<run>/scores.json`).
+            output: where to write the score JSON (default `<run>/scores_<checkpoint>.json`, e.g. `scores_last.json`:
+                `<run>/scores.json` stays the run's final score, written by `jedi fit`, unless named here).
             weights_only: accepted so that a run's saved fit config works here; checkpoints are always loaded
                 with `weights_only=True`.
+            overwrite: accepted so that a run's saved fit config works here; an evaluation deletes nothing.
         """
         run_dir = Path(self.default_root_dir)
         path = checkpoint_path(run_dir, ckpt_path)
@@ -83,4 +107,4 @@ class JediTrainer(L.Trainer):
         steps = collected_steps(checkpoint) or (collector.env_steps if collector else 0)
         return run_evaluation(model, game=datamodule.game, env_kwargs=datamodule.env, run_seed=datamodule.seed,
                               env_steps=steps, run_dir=run_dir, episodes=episodes, num_envs=num_envs, record=record,
-                              seed=seed, output=Path(output) if output else None)
+                              seed=seed, output=Path(output) if output else run_dir / f"scores_{path.stem}.json")

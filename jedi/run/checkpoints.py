@@ -13,7 +13,7 @@ from lightning.pytorch.plugins import TorchCheckpointIO
 
 
 def checkpoint_path(run_dir: Path, ckpt: str) -> Path:
-    """A run's checkpoint by name (`last`, `epoch0009`, `.ckpt` optional) in `<run>/checkpoints/`; a value with a
+    """A run's checkpoint by name (`last`, `epoch0010`, `.ckpt` optional) in `<run>/checkpoints/`; a value with a
     directory part, or a file that exists, is a path as given."""
     given = Path(ckpt)
     if len(given.parts) > 1 or given.is_file():
@@ -23,7 +23,19 @@ def checkpoint_path(run_dir: Path, ckpt: str) -> Path:
 
 class PeriodicCheckpoint(ModelCheckpoint):
     """The `epochNNNN.ckpt` files kept every `every_n_epochs`: a ModelCheckpoint whose checkpointed state has its own
-    key (the class name), so it may run beside the `last.ckpt` one even with the same settings (every epoch)."""
+    key (the class name), so it may run beside the `last.ckpt` one even with the same settings (every epoch).
+
+    Epochs are counted from 1 in its file names, as the progress lines count them: `epoch0050.ckpt` is the
+    checkpoint written after the 50th epoch (Lightning's `current_epoch` is 49 then).
+    """
+
+    def format_checkpoint_name(self, metrics: dict[str, torch.Tensor], filename: str | None = None, ver: int | None = None,
+                               prefix: str | None = None) -> str:
+        """The file name with `{epoch}` the 1-based number of the epoch just finished."""
+        metrics = dict(metrics)
+        if "epoch" in metrics:
+            metrics["epoch"] = metrics["epoch"] + 1
+        return super().format_checkpoint_name(metrics, filename, ver, prefix)
 
 
 class CheckpointError(RuntimeError):

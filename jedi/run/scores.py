@@ -19,10 +19,12 @@ EVALUATION_COLUMNS = ("method", "game", "seed", "epoch", "env_steps", "train_s",
 
 
 def scores_record(method: str, game: str, seed: int, env_steps: int, returns: Sequence[float],
-                  lengths: Sequence[int]) -> dict[str, Any]:
-    """The per-run score file's content, as `jedi report --runs` reads it."""
+                  lengths: Sequence[int], times: dict[str, float] | None = None) -> dict[str, Any]:
+    """The per-run score file's content, as `jedi report --runs` reads it; `times`: wall-clock seconds such as
+    `train_s` (the fit's training, resumed runs included) and `evaluation_s` (these episodes)."""
     return {"method": method, "game": game, "seed": seed, "env_steps": env_steps, "episode_returns": list(returns),
-            "episode_lengths": list(lengths), "mean_return": float(np.mean(returns))}
+            "episode_lengths": list(lengths), "mean_return": float(np.mean(returns)),
+            **{key: round(value, 3) for key, value in (times or {}).items()}}
 
 
 def write_text_atomic(path: Path, text: str) -> None:

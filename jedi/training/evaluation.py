@@ -98,7 +98,7 @@ class Evaluation(L.Callback):
         env_steps = collector.env_steps if collector else 0
         data = run_evaluation(pl_module, game=dm.game, env_kwargs=dm.env, run_seed=dm.seed, env_steps=env_steps,
                               run_dir=Path(trainer.default_root_dir), episodes=self.episodes, num_envs=self.num_envs,
-                              record=self.record, seed=self.seed)
+                              record=self.record, seed=self.seed, train_s=self.train_s)
         for logger in trainer.loggers:
             logger.log_metrics({"eval/final_return_mean": data["mean_return"]}, step=env_steps)
             logger.save()
@@ -110,12 +110,17 @@ class Evaluation(L.Callback):
 
 
 def run_evaluation(agent: Any, *, game: str, env_kwargs: dict[str, Any], run_seed: int, env_steps: int, run_dir: Path,
-                   episodes: int, num_envs: int, record: int, seed: int, output: Path | None = None) -> dict[str, Any]:
+                   episodes: int, num_envs: int, record: int, seed: int, output: Path | None = None,
+                   train_s: float | None = None) -> dict[str, Any]:
     """Evaluate `agent` on `game` (test episodes: no life-loss ending, raw rewards), write scores.json (and `record`
-    GIFs under `<run>/episodes`), print the mean."""
+    GIFs under `<run>/episodes`), print the mean. `train_s`: the fit's training wall time, kept in the file beside
+    the evaluation's own (`evaluation_s`)."""
+    start = time.perf_counter()
     results = run_episodes(agent.evaluation_policy(seed), game, episodes=episodes, num_envs=num_envs, seed=seed,
                            record=record, **env_kwargs)
-    data = scores_record(agent.method, game, run_seed, env_steps, [r.ret for r in results], [r.length for r in results])
+    times = ({} if train_s is None else {"train_s": train_s}) | {"evaluation_s": time.perf_counter() - start}
+    data = scores_record(agent.method, game, run_seed, env_steps, [r.ret for r in results], [r.length for r in results],
+                         times)
     path = output or run_dir / SCORES_FILE
     write_json_atomic(path, data)
     gifs = write_gifs(run_dir / "episodes", results) if record else []

@@ -17,6 +17,7 @@ import torch
 from lightning.pytorch.callbacks import TQDMProgressBar
 
 from jedi.training.collector import find_collector
+from jedi.training.estimate import cpu_start_line
 
 LOSSES = (("D", "dynamics/loss"), ("R", "reward_end/loss"), ("AC", "actor_critic/loss"))
 PHASE_NAMES = {"dynamics": "D", "reward_end": "R", "actor_critic": "AC"}
@@ -90,6 +91,16 @@ class Progress(TQDMProgressBar):
     def is_enabled(self) -> bool:
         """The TQDM bar is drawn only in `tqdm` mode (Lightning's own switch still applies)."""
         return super().is_enabled and self.mode == "tqdm"
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        """On a CPU, say first what the run's updates will take there (`jedi.training.estimate`)."""
+        super().on_train_start(trainer, pl_module)
+        phases = getattr(trainer.datamodule, "phases", None)
+        if pl_module.device.type == "cpu" and phases and hasattr(pl_module, "world_model") and trainer.max_epochs:
+            first = trainer.current_epoch + 1
+            if first <= trainer.max_epochs:
+                self.print(cpu_start_line(pl_module, phases, trainer.datamodule.frame_shape, first, trainer.max_epochs),
+                           flush=True)
 
     def on_train_epoch_start(self, trainer: L.Trainer, *args: Any) -> None:
         """Start the epoch's clock (collection included) and the bar."""

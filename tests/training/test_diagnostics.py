@@ -173,9 +173,9 @@ def test_open_loop_tool_reads_a_periodic_checkpoint_with_the_replay_it_was_saved
     def steps(name: str) -> int:
         return int(replay_at_checkpoint(run, torch.load(run / "checkpoints" / f"{name}.ckpt", weights_only=True)).lengths.sum())
 
-    assert steps("epoch0000") < steps("last")
+    assert steps("epoch0001") < steps("last")
     tool = [sys.executable, str(ROOT / "tools" / "open_loop.py"), str(run), "--segments", "4", "--json"]
-    report = json.loads(subprocess.run([*tool, "--ckpt", "epoch0000"], capture_output=True, text=True, check=True).stdout)
+    report = json.loads(subprocess.run([*tool, "--ckpt", "epoch0001"], capture_output=True, text=True, check=True).stdout)
     (errors,) = [r["latent_error"] for r in report.values()]
     assert len(errors) == 6 and all(e > 0 and math.isfinite(e) for e in errors)
     missing = subprocess.run([*tool, "--ckpt", "epoch0042"], capture_output=True, text=True)
