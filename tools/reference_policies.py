@@ -18,8 +18,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-
 from clearly_learned import THRESHOLDS, episodes_at_threshold, mean_ci
+
 from jedi.envs import make_env
 from jedi.envs.episodes import evaluate
 from jedi.envs.policy import RandomPolicy
