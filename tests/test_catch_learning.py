@@ -1,4 +1,5 @@
-"""JEDI learns Catch (slow: ~21 minutes on 2 CPU cores): configs/catch.yaml as committed, as a user runs it.
+"""JEDI learns Catch (slow: about 20 minutes alone on a 2-core Xeon @ 2.60GHz, 58 on one @ 2.00GHz, docs/catch.md):
+configs/catch.yaml as committed, as a user runs it.
 
 The seed is 1 unless JEDI_CATCH_SEED names another (docs/catch.md: every seed tried clears the bar).
 """

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import resource
 import statistics
 import subprocess
@@ -53,7 +54,9 @@ PRECISIONS = ("32-true", "bf16-mixed")
 NUM_ACTIONS = 18
 BATCH = 32
 # Floors of the efficiency claims on this CPU, measured in one run: ratio name -> (bound, "min" or "max").
-TARGETS = {"imagine_speedup": (12.0, "min"), "world_model_speedup": (4.0, "min"), "peak_mem_fraction": (0.45, "max")}
+TARGETS = {"world_model_speedup": (4.0, "min"), "peak_mem_fraction": (0.45, "max")}
+ROLLOUT_FLOOR = 0.9  # the rollout's speed-up is held to this fraction of its FLOP ratio (FLOP-bound on both sides)
+END_RATE_GAME = "Breakout"  # whose real episodes give the default end rate of imagined rows
 PIXEL_VS_DIAMOND = 1.1  # our pixel baseline's time over DIAMOND's code's, at most
 STEPS = ("wm_update_s", "reward_update_s", "imagine_s", "actor_critic_update_s")
 
@@ -117,21 +120,68 @@ def benchmark_batches(device: Any) -> dict[str, dict[str, Any]]:
     return {p: random_batch(p, phases[p]["segment_length"], device) for p in phases}
 
 
-def build_variant(variant: str, device: Any, diamond_src: Path | None, networks: list[str] | None = None
-                  ) -> tuple[Any, dict[str, Any], dict[str, Callable], dict]:
+def build_variant(variant: str, device: Any, diamond_src: Path | None, networks: list[str] | None = None,
+                  end_rate: float | None = None) -> tuple[Any, dict[str, Any], dict[str, Callable], dict]:
     """(models, optimizers with schedulers per phase, one call of each step, parameter counts) of a variant;
-    `networks`: what `+compile` compiles (None: `model.compile: true`'s)."""
+    `networks`: what `+compile` compiles (None: `model.compile: true`'s); `end_rate`: the probability that an
+    imagined row ends at each step (`ended_at_rate`; None: the untrained R's own terminations)."""
     batches = benchmark_batches(device)
     if variant == DIAMOND:
         import bench_diamond
 
-        agent, optims, steps = bench_diamond.build(diamond_src, device, batches)
+        agent, optims, steps = bench_diamond.build(diamond_src, device, batches, end_rate)
         return agent, optims, steps, bench_diamond.params(agent)
     base, flags = parse_variant(variant)
     compile = (networks or True) if "compile" in flags else False
     agent = build_agent(VARIANTS[base], "channels_last" in flags, compile).to(device)
+    if end_rate is not None:
+        ended_at_rate(agent.world_model, end_rate)
     optims = agent.world_model.make_optimizers() | {"actor_critic": agent.actor_critic.make_optimizer()}
     return agent, optims, make_steps(agent, optims, batches), params(agent)
+
+
+def ended_at_rate(world_model: Any, rate: float) -> None:
+    """Make the imagined rows end at `rate` per step, as a trained R ends them (an untrained R ends about half the
+    rows every step, and each restart encodes real frames): R's termination logits in `world_model.step` become
+    log(1 - rate), log(rate); its rewards and everything else are unchanged."""
+    import torch
+
+    step = world_model.step
+    p = min(max(rate, 1e-12), 1 - 1e-12)  # 0 and 1 as logits of -27.6
+    logits = torch.tensor([math.log1p(-p), math.log(p)])  # (2,) no end, end
+
+    def fixed_end_step(*args: Any, **kwargs: Any) -> Any:
+        z_next, reward_logits, end_logits, r_state = step(*args, **kwargs)
+        return z_next, reward_logits, logits.to(end_logits).expand_as(end_logits), r_state
+
+    world_model.step = fixed_end_step
+
+
+def real_end_rate(source: str, steps: int = 5000) -> float:
+    """The end rate of real episodes: terminations per step in a run directory's replay (`source` a path), or in
+    `steps` uniformly random steps of the real training env of the game `source` (life loss ends an episode)."""
+    import numpy as np
+
+    if Path(source).is_dir():
+        from jedi.datamodules.replay import replay_at_checkpoint
+        from jedi.run.checkpoints import checkpoint_path, load_checkpoint_file
+
+        replay = replay_at_checkpoint(Path(source), load_checkpoint_file(checkpoint_path(Path(source), "last")))
+        ends = sum(bool(replay.episode(k)["terminated"][-1]) for k in range(len(replay.lengths)) if replay.lengths[k])
+        return ends / max(int(replay.lengths.sum()), 1)
+    from jedi.envs import make_env
+
+    env = make_env(source, train=True, seed=0)
+    rng = np.random.default_rng(0)
+    env.reset()
+    ends = 0
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(int(rng.integers(env.action_space.n)))
+        ends += terminated
+        if terminated or truncated:
+            env.reset()
+    env.close()
+    return ends / steps
 
 
 def timed(fn: Callable[[], None], cuda: bool) -> float:
@@ -162,14 +212,14 @@ def in_precision(fn: Callable[[], None], precision: str, device: Any) -> Callabl
 
 
 def measure(variant: str, repeats: int, only: Collection[str], diamond_src: Path | None, precision: str,
-            networks: list[str] | None = None) -> dict[str, Any]:
+            networks: list[str] | None = None, end_rate: float | None = None) -> dict[str, Any]:
     """Time the steps `only` of one variant in this process (one warm-up call each: its FLOPs counted, or with
     `+compile` timed as its compilation), peak RSS."""
     from torch.utils.flop_counter import FlopCounterMode
 
     cuda, device = select_device()
     import_rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # torch, Lightning, jedi: no model yet
-    agent, _, steps, counts = build_variant(variant, device, diamond_src, networks)
+    agent, _, steps, counts = build_variant(variant, device, diamond_src, networks, end_rate)
     compiled = "compile" in parse_variant(variant)[1]
     out: dict[str, Any] = {"flops": {}, "compile_s": {}} if compiled else {"flops": {}}
     for name, step in steps.items():
@@ -202,13 +252,13 @@ def device_name(cuda: bool) -> str:
 
 
 def measure_tensor_memory(variant: str, only: Collection[str], diamond_src: Path | None, precision: str,
-                          networks: list[str] | None = None) -> dict[str, float]:
+                          networks: list[str] | None = None, end_rate: float | None = None) -> dict[str, float]:
     """Peak live tensor memory of one variant: building it and one call of each step `only`, in training's steady state."""
     from tensor_memory import TensorPeak
 
     cuda, device = select_device()
     with TensorPeak(cuda) as tensors:  # from before the models exist
-        models, optims, steps, _ = build_variant(variant, device, diamond_src, networks)
+        models, optims, steps, _ = build_variant(variant, device, diamond_src, networks, end_rate)
         prime(models, optims)
         for name, fn in steps.items():
             if name in only:
@@ -310,9 +360,13 @@ def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
     return out
 
 
-def target_of(name: str) -> tuple[float, str] | None:
-    """The floor or ceiling a ratio is held to, if any."""
-    return (PIXEL_VS_DIAMOND, "max") if name.startswith("pixel_vs_diamond_") else TARGETS.get(name)
+def target_of(name: str, ratios: dict[str, float] | None = None) -> tuple[float, str] | None:
+    """The floor or ceiling a ratio is held to, if any: the rollout's speed-up at ROLLOUT_FLOOR x its FLOP ratio."""
+    if name.startswith("pixel_vs_diamond_"):
+        return PIXEL_VS_DIAMOND, "max"
+    if name == "imagine_speedup" and ratios and "imagine_flop_ratio" in ratios:
+        return ROLLOUT_FLOOR * ratios["imagine_flop_ratio"], "min"
+    return TARGETS.get(name)
 
 
 def table(results: dict[str, dict[str, Any]]) -> str:
@@ -341,12 +395,33 @@ def table(results: dict[str, dict[str, Any]]) -> str:
             lines.append(f"{'params ' + component:<28}" + "".join(cells))
     first = next(iter(results.values()))
     lines.append(f"device: {first['device']}, precision {first.get('precision', '32-true')}")
-    for name, value in ratios(results).items():
-        bound = target_of(name)
+    first_ratios = ratios(results)
+    if "end_rate" in first:
+        lines.append(f"imagined rows end at {first['end_rate']:.4f} per step" if first["end_rate"] is not None else
+                     "imagined rows end where the untrained R samples a termination")
+    for name, value in first_ratios.items():
+        bound = target_of(name, first_ratios)
         verdict = "" if bound is None else (f"  (target {'>=' if bound[1] == 'min' else '<='} {bound[0]:g}: "
                                              f"{'met' if (value >= bound[0]) == (bound[1] == 'min') else 'NOT met'})")
         lines.append(f"{name:<50}{value:>8.2f}{verdict}")
     return "\n".join(lines)
+
+
+def end_rate_value(text: str) -> str:
+    """`--end-rate` as the workers take it: `model`, or a probability in [0, 1] as text (from a run or a game)."""
+    if text == "model":
+        return text
+    try:
+        rate = float(text)
+    except ValueError:
+        if not Path(text).is_dir():
+            from jedi.games import canonical_game
+
+            text = canonical_game(text)
+        rate = real_end_rate(text)
+    if not 0.0 <= rate <= 1.0:
+        raise ValueError(f"a per-step probability must be in [0, 1], got {rate}")
+    return repr(rate)
 
 
 def checked_list(valid: Callable[[str], bool], what: str, choices: str) -> Any:
@@ -374,6 +449,11 @@ def main() -> int:
     p.add_argument("--compile", type=checked_list(COMPONENTS.__contains__, "network", ", ".join(COMPONENTS)),
                    help="comma-separated networks a +compile variant compiles (default: those of model.compile: true)")
     p.add_argument("--diamond-src", type=Path, help="DIAMOND's source tree (eloialonso/diamond), for the diamond variant")
+    p.add_argument("--end-rate", default=END_RATE_GAME,
+                   help="per-step probability that an imagined row ends, as a trained R's terminations: a number, a run "
+                        "directory (its replay's terminations per step), a game (its real training episodes under random "
+                        f"play, 5,000 steps), or `model` (the untrained R's own, about half the rows a step) "
+                        f"(default: {END_RATE_GAME})")
     p.add_argument("--no-memory", action="store_true", help="skip the tensor-memory pass (one more call of each step)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--output", type=Path, help="also write that JSON object to this file")
@@ -383,10 +463,15 @@ def main() -> int:
     if DIAMOND in a.variants and a.diamond_src is None:
         p.error(f"the {DIAMOND} variant needs --diamond-src")
     if a.worker:
-        out = (measure_tensor_memory(a.worker, a.steps, a.diamond_src, a.precision, a.compile) if a.tensor_memory
-               else measure(a.worker, a.repeats, a.steps, a.diamond_src, a.precision, a.compile))
+        rate = None if a.end_rate == "model" else float(a.end_rate)
+        out = (measure_tensor_memory(a.worker, a.steps, a.diamond_src, a.precision, a.compile, rate) if a.tensor_memory
+               else measure(a.worker, a.repeats, a.steps, a.diamond_src, a.precision, a.compile, rate) | {"end_rate": rate})
         print(json.dumps(out))
         return 0
+    try:
+        end_rate = end_rate_value(a.end_rate)
+    except (ValueError, KeyError) as e:
+        p.error(f"--end-rate {a.end_rate}: {e}")
     results = {}
     extra_args = (["--diamond-src", str(a.diamond_src)] if a.diamond_src else []) + (
         ["--compile", ",".join(a.compile)] if a.compile else [])
@@ -395,7 +480,7 @@ def main() -> int:
         for extra in ([], *([] if a.no_memory else [["--tensor-memory"]])):  # timings, then the tensor peak
             print(f"bench: {variant} {'memory' if extra else 'timing'} ...", file=sys.stderr, flush=True)
             command = [sys.executable, __file__, "--worker", variant, "--repeats", str(a.repeats), "--steps", ",".join(a.steps),
-                       "--precision", a.precision, *extra_args, *extra]
+                       "--precision", a.precision, "--end-rate", end_rate, *extra_args, *extra]
             done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
             if done.returncode:
                 print(f"bench: variant {variant} failed:\n{done.stderr[-2000:]}", file=sys.stderr)

@@ -18,8 +18,10 @@ from parity_diamond import Loader, import_diamond
 BATCH, NUM_ACTIONS = 32, 18
 
 
-def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -> tuple[torch.nn.Module, dict[str, Any], dict]:
-    """DIAMOND's agent on `device`, its optimizers per phase and its step functions on our benchmark's `batches`."""
+def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]], end_rate: float | None = None
+          ) -> tuple[torch.nn.Module, dict[str, Any], dict]:
+    """DIAMOND's agent on `device`, its optimizers per phase and its step functions on our benchmark's `batches`;
+    `end_rate`: imagined rows end with this probability per step instead of where its untrained R says."""
     d = import_diamond(src)
     from agent import Agent, AgentConfig
     from utils import get_lr_sched
@@ -42,6 +44,8 @@ def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -
     env_cfg = d.WorldModelEnvConfig(horizon=15, num_batches_to_preload=64,
                                     diffusion_sampler=d.DiffusionSamplerConfig(num_steps_denoising=3))
     env = d.WorldModelEnv(agent.denoiser, agent.rew_end_model, loader, env_cfg)
+    if end_rate is not None:
+        ended_at_rate(env, end_rate)
     agent.setup_training(d.SigmaDistributionConfig(loc=-0.4, scale=1.2, sigma_min=2e-3, sigma_max=20),
                          ac_cfg.ActorCriticLossConfig(backup_every=15, gamma=0.985, lambda_=0.95, weight_value_loss=1.0,
                                                       weight_entropy_loss=0.001), env)
@@ -74,6 +78,18 @@ def build(src: Path, device: torch.device, batches: dict[str, dict[str, Any]]) -
              "imagine_s": rollout,
              "actor_critic_update_s": update("actor_critic", None)}
     return agent, {k: v[:2] for k, v in optims.items()}, steps
+
+
+def ended_at_rate(env: Any, rate: float) -> None:
+    """`WorldModelEnv.predict_rew_end` with its terminations drawn at `rate` per row and step (rewards unchanged)."""
+    predict = env.predict_rew_end
+    generator = torch.Generator().manual_seed(0)
+
+    def fixed_end(next_obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        rew, end = predict(next_obs)
+        return rew, (torch.rand(end.shape, generator=generator) < rate).to(end)
+
+    env.predict_rew_end = fixed_end
 
 
 def to_diamond(d: Any, batch: dict[str, Any]) -> Any:

@@ -9,6 +9,7 @@ import lightning as L
 import torch
 from torchmetrics.classification import BinaryF1Score, MulticlassF1Score, MulticlassRecall
 
+from jedi.agent.open_loop import imagine_open_loop
 from jedi.agent.optim import Optim, OptimConfig, component_optimizer
 from jedi.models.dynamics import Dynamics
 from jedi.models.reward_end import RewardEndModel, reward_class, reward_end_loss
@@ -27,6 +28,10 @@ class RewardEndConfig:
     pair: bool = False  # True: DIAMOND's (z_t, z_{t+1}) input instead of the paper's z_t
     downsample: bool = False  # True: halve the resolution between levels (DIAMOND's pixel R)
     attention: bool = True  # two self-attention residual blocks at the end (DIAMOND's R, kept by the paper)
+    # fraction of each R batch whose states after the first num_conditioning are D's open-loop imagination under the
+    # segment's actions instead of E's latents (no gradient into D): R learns to read the states imagination feeds
+    # it, as MuZero trains its reward head on unrolled states; 0: R reads E's latents only (the paper's)
+    imagined_fraction: float = 0.0
 
 
 def dynamics_optim_default() -> OptimConfig:
@@ -57,6 +62,9 @@ class WorldModel(L.LightningModule):
         cfg = reward_end or RewardEndConfig()
         self.reward_end = RewardEndModel(num_actions, dynamics.state_shape, cfg.channels, tuple(cfg.depths), cfg.cond_dim,
                                          cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
+        if not 0.0 <= cfg.imagined_fraction <= 1.0:
+            raise ValueError(f"model.reward_end.imagined_fraction is a fraction of the batch, got {cfg.imagined_fraction}")
+        self.imagined_fraction = cfg.imagined_fraction
         self.optim = optim or WorldModelOptim()
         # R on its training batches over an epoch (`reward_end_metrics`); torchmetrics states are not checkpointed
         self.reward_recall = MulticlassRecall(3, average="none")
@@ -82,14 +90,26 @@ class WorldModel(L.LightningModule):
         return self.dynamics.loss(batch)
 
     def reward_end_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
-        """(loss, logs) of R on a reward/end batch; the states carry gradient into the encoder."""
-        states = self.encode(batch["obs"], batch["mask_obs"])  # (B, L, *S)
+        """(loss, logs) of R on a reward/end batch; E's states carry gradient into the encoder (`imagined_rows`)."""
+        states = self.imagined_rows(self.encode(batch["obs"], batch["mask_obs"]), batch["action"])  # (B, L, *S)
         mask = batch["mask_step"]
         if self.reward_end.pair:
             rew, end, _ = self.reward_end(states[:, :-1], batch["action"][:, :-1], states[:, 1:])
             return self.scored(rew, end, batch["reward"][:, :-1], batch["terminated"][:, :-1], mask[:, :-1])
         rew, end, _ = self.reward_end(states, batch["action"])  # (B, L, 3), (B, L, 2)
         return self.scored(rew, end, batch["reward"], batch["terminated"], mask)
+
+    def imagined_rows(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """states (B, L, *S) with the last `imagined_fraction` of the rows, after their first num_conditioning states,
+        replaced by D's open-loop imagination under `actions` (B, L), without gradient."""
+        m = round(self.imagined_fraction * states.shape[0])
+        k = self.dynamics.num_conditioning
+        if m == 0 or states.shape[1] <= k:
+            return states
+        with torch.no_grad():
+            imagined = imagine_open_loop(self.dynamics, states[-m:].detach(), actions[-m:])  # (m, L, *S)
+        rows = torch.cat([states[-m:, :k], imagined[:, k:]], dim=1)  # (m, L, *S): real context, then imagination
+        return torch.cat([states[:-m], rows], dim=0)
 
     def scored(self, rew: torch.Tensor, end: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor,
                mask: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:

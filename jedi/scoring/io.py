@@ -112,7 +112,7 @@ def read_csv_runs(path: Path) -> list[Run]:
 
 
 def _run_file_runs(doc: dict[str, Any], path: Path) -> list[Run]:
-    """The one run of a `scores.json` written by `jedi evaluate`."""
+    """The one run of a run file (`scores.json`, written by `jedi fit`; `jedi evaluate` writes the same keys)."""
     missing = [k for k in RUN_FIELDS if k not in doc]
     if missing:
         raise ScoreFileError(f"{path}: run file lacks field(s) {', '.join(missing)}")
