@@ -12,6 +12,7 @@ from typing import Any
 
 import lightning as L
 import numpy as np
+from lightning.pytorch.callbacks import Timer
 
 from jedi.envs.episodes import EpisodeResult, run_episodes
 from jedi.envs.gif import save_gif
@@ -90,8 +91,10 @@ class Evaluation(L.Callback):
                                 "eval/train_s": row["train_s"]}, step=env_steps)
 
     def on_fit_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        """Evaluate and write `<run>/scores.json` (skipped for an interrupted fit or episodes=0)."""
-        if self.episodes < 1 or trainer.interrupted or trainer.current_epoch < (trainer.max_epochs or 0):
+        """Evaluate and write `<run>/scores.json` once the fit reached max_epochs or its `trainer.max_time` (skipped
+        for an interrupted fit or episodes=0)."""
+        finished = trainer.current_epoch >= (trainer.max_epochs or 0) or out_of_time(trainer)
+        if self.episodes < 1 or trainer.interrupted or not finished:
             return
         collector = find_collector(trainer)
         dm = trainer.datamodule
@@ -107,6 +110,12 @@ class Evaluation(L.Callback):
     def _file(trainer: L.Trainer) -> Path:
         """`<run>/evaluations.csv`."""
         return Path(trainer.default_root_dir) / EVALUATIONS_FILE
+
+
+def out_of_time(trainer: L.Trainer) -> bool:
+    """Whether the fit stopped at its time budget (`trainer.max_time`, Lightning's Timer callback)."""
+    remaining = [c.time_remaining() for c in trainer.callbacks if isinstance(c, Timer)]
+    return any(r is not None and r <= 0 for r in remaining)
 
 
 def run_evaluation(agent: Any, *, game: str, env_kwargs: dict[str, Any], run_seed: int, env_steps: int, run_dir: Path,
