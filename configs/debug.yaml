@@ -1,4 +1,4 @@
-# Every code path on real ALE Breakout in a few minutes on 2 CPU cores: random first epoch, collection with the
+# Every code path on real ALE Breakout in under a minute on 2 CPU cores: random first epoch, collection with the
 # policy, all three update phases, checkpoints, final evaluation. Not for results.
 #   jedi fit --config configs/debug.yaml
 seed_everything: 0

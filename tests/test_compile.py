@@ -102,6 +102,6 @@ def test_jedi_fit_refuses_a_network_the_plugin_lacks_in_one_line_and_writes_noth
                            "--model.compile", "[encoder]", "--trainer.default_root_dir", str(run)],
                           cwd=root, capture_output=True, text=True, timeout=300)
     assert done.returncode == 2 and "Traceback" not in done.stderr
-    assert done.stderr.strip().splitlines()[-1] == ("jedi fit: error: model.compile: the dynamics plugin has no "
-                                                    "encoder network to compile")
+    assert done.stderr.strip().splitlines() == ["jedi fit: error: model.compile: the dynamics plugin has no encoder network "
+                                                "to compile"]  # that line only
     assert not run.exists() or sorted(p.name for p in run.iterdir()) in ([], [".lock"])

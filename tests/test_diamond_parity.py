@@ -86,6 +86,6 @@ def test_a_diamond_agent_without_the_pixel_plugin_is_refused_in_one_line(tmp_pat
     args = ["--config", str(DEBUG), "--ckpt_path", str(DATA / "diamond_agent.pt"), "--trainer.default_root_dir",
             str(tmp_path / "run")]
     assert main(["evaluate", *args]) == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert err.startswith("jedi evaluate: error:") and "pixel_diffusion" in err
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("jedi evaluate: error:") and "pixel_diffusion" in lines[0], lines
     assert not (tmp_path / "run" / "scores.json").exists()

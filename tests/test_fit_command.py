@@ -27,6 +27,8 @@ PROGRESS = re.compile(r"^epoch (\d+)/2 \| env ([\d,]+)/400 \|.* ETA", re.MULTILI
 # Fits compared bit for bit run on one thread: with two, CPU reductions may sum in another order from run to run
 # (weights ~1e-9 apart), and such a test compares what a feature changes, not thread scheduling.
 ONE_THREAD = {"OMP_NUM_THREADS": "1"}
+HELP_LINE = "jedi fit --help lists every key"  # the second line of a command-line or config parse error, and the last
+PARSE_ERRORS = {"did you mean 'Breakout'", "no_such_key"}  # the messages below that are parse errors
 
 
 def jedi(*args: str, check: bool = True, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
@@ -137,8 +139,9 @@ def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path
     args = tuple(a.replace("{corrupt}", str(corrupt)).replace("{missing}", str(tmp_path / "missing.ckpt")) for a in args)
     done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), *args, check=False)
     assert done.returncode == 2
-    assert message in done.stderr
-    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert lines[0].startswith("jedi fit: error: ") and message in lines[0], lines
+    assert lines[1:] == ([HELP_LINE] if message in PARSE_ERRORS else []), lines  # a parse error adds the --help line
     assert not (tmp_path / "run").exists()  # refused before the run directory is created
 
 

@@ -21,9 +21,10 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 
 def gpu_check(out: Path, **env: str) -> subprocess.CompletedProcess:
-    """`bash tools/gpu_check.sh` with OUT=out, this interpreter as PYTHON, one thread, and `env` added."""
+    """`bash tools/gpu_check.sh` with OUT=out, this interpreter as PYTHON, one thread, and `env` added (the dry run's
+    parts have no time limits; the hour here only stops a hung run, far beyond what any CPU needs)."""
     env = {**os.environ, "OUT": str(out), "PYTHON": sys.executable, "OMP_NUM_THREADS": "1", **env}
-    return subprocess.run(["bash", str(SCRIPT)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run(["bash", str(SCRIPT)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=3600)
 
 
 @pytest.fixture(scope="module")
@@ -31,6 +32,7 @@ def dry_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("gpu_check")
     done = gpu_check(out, JEDI_GPU_CHECK_CPU="1")
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert done.stdout.count("(no time limit)") == 5  # each part, whatever this CPU's speed
     return out
 
 

@@ -4,10 +4,13 @@ comparison it relies on sees a one-bit change."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
+import signal
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -25,11 +28,14 @@ def soak(tmp_path_factory) -> tuple[Path, dict]:
     return out, {"status": status, **json.loads((out / "soak.json").read_text())}
 
 
-def test_five_kills_each_resume_bit_exact(soak):
+def test_five_kills_each_land_inside_the_run_and_resume_bit_exact(soak):
     _, result = soak
     points = [k["point"] for k in result["kills"]]
     assert points[0].startswith("inside checkpoint write") and points[1].startswith("inside replay append")
-    assert all(k["landed"] != "finished before the kill" for k in result["kills"][:2])  # the kill points fired
+    for kill in result["kills"]:  # every kill landed inside its run, none after the run had finished
+        inside = kill["landed"] in ("before the first checkpoint", "after the last checkpoint") or re.fullmatch(
+            r"in epoch [12]", kill["landed"])
+        assert inside, kill
     assert [k["resumed"] for k in result["kills"]] == [True] * 5
     assert [k["bit_exact"] for k in result["kills"]] == [True] * 5, result["kills"]
     assert result["status"] == 0
@@ -52,3 +58,13 @@ def test_the_comparison_sees_one_changed_bit_in_a_weight_and_in_a_frame(soak, tm
         f.write(bytes([first ^ 1]))  # one bit of the first frame (older than the tail the replay's fingerprint hashes)
     with pytest.raises(ReplayError, match="frames.u8: corrupted"):  # the replay's checksums refuse it first
         kill_soak.final_state(run)
+
+
+def test_a_timed_kill_that_finds_the_run_finished_is_redrawn_before_its_end_and_lands(tmp_path):
+    marker = tmp_path / "ran once"  # outside the run directory, which each draw starts afresh
+    command = [sys.executable, "-c", f"import pathlib, sys, time; m = pathlib.Path({str(marker)!r})\n"
+               "if not m.exists():\n    m.touch(); sys.exit(0)\ntime.sleep(600)"]  # first: done at once; then: runs on
+    rc, kill_after, draws = kill_soak.killed_run(tmp_path / "run", command, tmp_path / "log", 300.0, 0.5,
+                                                 np.random.default_rng(0))
+    assert marker.exists() and rc == -signal.SIGKILL and draws == 2  # the second draw landed inside the run
+    assert 0 < kill_after < 300.0 and "redrawn" in (tmp_path / "log").read_text()

@@ -88,8 +88,10 @@ def installed() -> dict[str, list[str]]:
 
 
 def distributions(module: str) -> set[str]:
-    """The installed distributions that provide a top-level module (empty if none is installed)."""
-    return {normalize(d) for d in installed().get(module, [])}
+    """The installed distributions that provide a top-level module; for one not installed here (an extra's, where the
+    extra is not installed), the distribution of the module's own name, as each extra's package is named (`ray`,
+    `submitit`, `imageio`, `pygame`)."""
+    return {normalize(d) for d in installed().get(module, [])} or {normalize(module)}
 
 
 def undeclared(imports: dict[str, set[str]], declared: set[str]) -> dict[str, str]:
@@ -98,7 +100,7 @@ def undeclared(imports: dict[str, set[str]], declared: set[str]) -> dict[str, st
     for module, files in sorted(imports.items()):
         provided = distributions(module)
         if not provided & declared:
-            missing[module] = f"{', '.join(sorted(provided)) or 'no installed distribution'} (imported in {sorted(files)[0]})"
+            missing[module] = f"{', '.join(sorted(provided))} (imported in {sorted(files)[0]})"
     return missing
 
 

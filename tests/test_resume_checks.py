@@ -51,7 +51,10 @@ def test_evaluate_by_name_checks_the_plugin_too(tiny_run):
     done = jedi("evaluate", "--config", str(TINY), "--config", str(PIXEL), "--trainer.default_root_dir", str(tiny_run),
                 "--ckpt_path", "last", "--episodes", "1", check=False, env=ONE_THREAD)
     assert done.returncode == 2 and "Traceback" not in done.stderr
-    assert "a checkpoint of the LatentDiffusion dynamics plugin, the config's is PixelDiffusion" in done.stderr
+    last = tiny_run / "checkpoints" / "last.ckpt"
+    assert done.stderr.strip().splitlines() == [
+        f"jedi evaluate: error: {last}: a checkpoint of the LatentDiffusion dynamics plugin, the config's is PixelDiffusion "
+        "(model.dynamics.class_path)"]
 
 
 def test_ckpt_path_last_is_checked_too(tiny_run):
@@ -60,5 +63,5 @@ def test_ckpt_path_last_is_checked_too(tiny_run):
                 "--ckpt_path", "last", check=False, env=ONE_THREAD)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     last = tiny_run / "checkpoints" / "last.ckpt"
-    assert done.stderr.splitlines()[-1] == f"jedi fit: error: {last}: a checkpoint of Catch, the config trains Breakout"
+    assert done.stderr.strip().splitlines() == [f"jedi fit: error: {last}: a checkpoint of Catch, the config trains Breakout"]
     assert snapshot(tiny_run) == before

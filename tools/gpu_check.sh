@@ -6,8 +6,9 @@
 # 32-true and in bf16-mixed; (c) configs/jedi.yaml for two epochs, the first shortened (20 updates per phase,
 # 500-1000 random env steps), the second a steady-state one (400 + 400 + 400 updates, 100 env steps); then
 # tools/gpu_check_summary.py: the projected hours of the 1000-epoch run, the peak GPU memory and how many runs
-# one 80 GB GPU holds. Each part runs under `timeout`; everything goes to ${OUT:-runs/gpu_check}: <part>.log,
-# debug/ and epoch/ (run directories), bench_fp32.json, bench_bf16.json, summary.json, env.txt.
+# one 80 GB GPU holds. Each part runs under `timeout` (on the GPU; the CPU dry run has no limits); everything goes
+# to ${OUT:-runs/gpu_check}: <part>.log, debug/ and epoch/ (run directories), bench_fp32.json, bench_bf16.json,
+# summary.json, env.txt.
 # Exit status: 2 without CUDA, 1 if any part failed (each named on one line), 0 otherwise.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -17,12 +18,12 @@ PY="${PYTHON:-.venv/bin/python}"
 CPU="${JEDI_GPU_CHECK_CPU:-0}"
 FAILED=()
 
-if [[ "$CPU" == 1 ]]; then  # tiny sizes: the parts' machinery, not their figures
-  ACCEL=cpu DEBUG_CONFIG=tests/training/tiny_catch.yaml FULL_CONFIG=tests/training/tiny_catch.yaml
+if [[ "$CPU" == 1 ]]; then  # tiny sizes: the parts' machinery, not their figures; no time limits (they are the GPU's)
+  LIMITS=0 ACCEL=cpu DEBUG_CONFIG=tests/training/tiny_catch.yaml FULL_CONFIG=tests/training/tiny_catch.yaml
   BENCH_ARGS=(--variants jedi --steps wm_update_s --repeats 1 --no-memory)
   EPOCH_ARGS=()
 else
-  ACCEL=gpu DEBUG_CONFIG=configs/debug.yaml FULL_CONFIG=configs/jedi.yaml
+  LIMITS=1 ACCEL=gpu DEBUG_CONFIG=configs/debug.yaml FULL_CONFIG=configs/jedi.yaml
   BENCH_ARGS=(--variants jedi,pixel_diffusion --repeats 3)
   EPOCH_ARGS=(--data.phases.dynamics.first_epoch_steps 20 --data.phases.reward_end.first_epoch_steps 20
               --data.phases.actor_critic.first_epoch_steps 20 --collector.first_epoch_min_steps 500
@@ -46,7 +47,8 @@ part() {  # part NAME SECONDS COMMAND...: COMMAND under `timeout` (its process g
   local name=$1 limit=$2
   shift 2
   local start=$SECONDS
-  echo "gpu_check: $name (at most ${limit}s): $*"
+  [[ $LIMITS == 1 ]] || limit=0  # `timeout 0`: no limit (the CPU dry run takes what this CPU needs)
+  echo "gpu_check: $name ($([[ $limit == 0 ]] && echo "no time limit" || echo "at most ${limit}s")): $*"
   timeout --kill-after=10 "$limit" "$@" 2>&1 | tee "$OUT_DIR/$name.log"
   local rc=${PIPESTATUS[0]}
   echo "gpu_check: $name exited $rc after $((SECONDS - start))s"

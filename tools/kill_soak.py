@@ -8,7 +8,9 @@ Every fit runs on one thread (two-thread CPU reductions differ from run to run b
 0, inside checkpoint write number k (a half-written temporary file, `kill_points.KillInCheckpointWrite`); 1, inside
 the replay append of env step k (the step's data written, its frame half written, `kill_points.KillInReplayAppend`);
 else SIGKILL of the fit's process group at a random time of the reference run (for i % 5 == 2 anywhere, start-up
-included; else after its start-up); k and the times are drawn from `--seed`. Compared with the uninterrupted run:
+included; else after its start-up); k and the times are drawn from `--seed`. Every kill lands inside the run: a
+timed kill that finds the run finished (exit 0, or its scores.json written) is redrawn before the time it finished,
+at most MAX_DRAWS times in all, and a kill point that never fires fails its trial. Compared with the uninterrupted run:
 the final checkpoint's weights, optimizer and scheduler states, loop counters, RNG states, collector, sampler and
 imagination states; the replay's bytes up to its length; scores.json and evaluations.csv (wall-clock fields
 aside). Prints a table and `--json` writes it; exit status 1 when a resume failed or a run differs.
@@ -20,6 +22,7 @@ import argparse
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -39,8 +42,9 @@ EVALUATION = ["--evaluation.episodes", "2", "--evaluation.num_envs", "2", "--eva
               "--evaluation.episodes_during_training", "2"]
 CHECKPOINT_KEYS = ("epoch", "global_step", "state_dict", "optimizer_states", "lr_schedulers", "loops", "rng",
                    "imagination", "OnlineReplayDataModule")
-CLOCK_FIELDS = {"train_s", "time_s", "wall_s"}  # wall-clock values: never equal between two runs
+CLOCK_FIELDS = {"train_s", "evaluation_s", "time_s", "wall_s"}  # wall-clock values: never equal between two runs
 POLL_S = 0.02
+MAX_DRAWS = 5  # draws of a timed kill's time, each before the time the previous draw's run had finished by
 
 
 @dataclass
@@ -49,6 +53,7 @@ class Kill:
 
     point: str
     landed: str = ""
+    draws: int = 1  # of the kill time (a timed kill that found the run finished is redrawn)
     resumed: bool = False
     bit_exact: bool = False
     differs: str = ""
@@ -152,6 +157,11 @@ def differences(reference: dict[str, Any], state: dict[str, Any]) -> list[str]:
     return out
 
 
+def earliest_kill_s(index: int, started_s: float) -> float:
+    """The earliest time of trial `index`'s timed kill: 0.5 s (start-up included) for i % 5 == 2, else `started_s`."""
+    return 0.5 if index % 5 == 2 else started_s
+
+
 def kill_points(kills: int, seed: int, epochs: int, steps: int, wall_s: float,
                 started_s: float) -> list[tuple[str, list[str], float | None]]:
     """(description, extra fit arguments, kill time) of each trial, drawn from `seed`: random times anywhere in
@@ -168,22 +178,45 @@ def kill_points(kills: int, seed: int, epochs: int, steps: int, wall_s: float,
             callback = [{"class_path": "kill_points.KillInReplayAppend", "init_args": {"at_step": k}}]
             points.append((f"inside replay append {k}", ["--trainer.callbacks", json.dumps(callback)], None))
         else:
-            t = float(rng.uniform(0.5 if i % 5 == 2 else started_s, 0.97 * wall_s))
+            t = float(rng.uniform(earliest_kill_s(i, started_s), 0.97 * wall_s))
             points.append((f"at {t:.1f} s", [], t))
     return points
 
 
+def killed_run(run: Path, command: list[str], log: Path, kill_after: float | None, earliest_s: float,
+               rng: np.random.Generator) -> tuple[int, float | None, int]:
+    """Run the fit in a fresh `run` and kill it; a timed kill that finds the run finished (exit 0 or scores.json
+    written) is redrawn before the time it had finished by, up to MAX_DRAWS draws. Returns (exit status of the
+    last run, its kill time, draws)."""
+    draws = 1
+    while True:
+        shutil.rmtree(run, ignore_errors=True)
+        rc, wall_s, scores_s = run_fit(command, log, kill_after, watch=run / "scores.json")
+        finished = rc == 0 or (run / "scores.json").is_file()
+        if not finished or kill_after is None or draws == MAX_DRAWS:
+            return rc, kill_after, draws
+        done_s = min(wall_s, scores_s or wall_s, kill_after)  # the run had finished by then
+        kill_after = float(rng.uniform(min(earliest_s, 0.5 * done_s), 0.97 * done_s))
+        with log.open("a") as f:
+            f.write(f"kill_soak: the run finished before the kill; redrawn at {kill_after:.1f} s\n")
+        draws += 1
+
+
 def trial(out: Path, index: int, point: tuple[str, list[str], float | None], args: argparse.Namespace,
-          reference: dict[str, Any]) -> Kill:
-    """Run, kill, resume, compare."""
+          reference: dict[str, Any], earliest_s: float = 0.5) -> Kill:
+    """Run, kill (inside the run), resume, compare."""
     description, extra, kill_after = point
     run = out / f"kill{index:02d}"
     log = out / f"kill{index:02d}.log"
-    rc, _, _ = run_fit(fit_command(run, args.config, args.epochs, extra), log, kill_after)
-    kill = Kill(description)
-    if rc == 0:
-        kill.landed = "finished before the kill"
-    elif rc == -signal.SIGKILL:
+    rng = np.random.default_rng([args.seed, index])  # the redraws of a timed kill
+    log.unlink(missing_ok=True)  # a soak run again over the same --out starts each trial afresh
+    rc, kill_after, draws = killed_run(run, fit_command(run, args.config, args.epochs, extra), log, kill_after,
+                                       earliest_s, rng)
+    kill = Kill(description if draws == 1 else f"at {kill_after:.1f} s (draw {draws})", draws=draws)
+    if rc == 0 or (run / "scores.json").is_file():
+        kill.landed, kill.differs = "finished before the kill", "the kill did not land inside the run"
+        return kill
+    if rc == -signal.SIGKILL:
         kill.landed = landed(run, args.epochs)
     else:
         kill.landed, kill.differs = f"exit {rc} before any kill", f"see {log}"
@@ -226,6 +259,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     ref = args.out / "reference"
+    shutil.rmtree(ref, ignore_errors=True)  # a soak run again over the same --out: a fresh reference (not refused)
+    (args.out / "reference.log").unlink(missing_ok=True)
     rc, wall_s, started_s = run_fit(fit_command(ref, args.config, args.epochs, []), args.out / "reference.log",
                                     watch=ref / "config.yaml")
     if rc != 0:
@@ -235,8 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"reference run: {wall_s:.1f} s ({started_s:.1f} s start-up)", flush=True)
     kills = []
     for i, point in enumerate(kill_points(args.kills, args.seed, args.epochs, args.steps, wall_s, started_s or 0.5)):
-        kills.append(trial(args.out, i, point, args, reference))
-        print(f"kill {i}: {point[0]}, {kills[-1].landed}: resumed {kills[-1].resumed}, bit-exact {kills[-1].bit_exact}",
+        kills.append(trial(args.out, i, point, args, reference, earliest_kill_s(i, started_s or 0.5)))
+        print(f"kill {i}: {kills[-1].point}, {kills[-1].landed}: resumed {kills[-1].resumed}, bit-exact {kills[-1].bit_exact}",
               flush=True)
     exact = sum(k.bit_exact for k in kills)
     print(table(kills))

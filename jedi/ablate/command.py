@@ -23,7 +23,7 @@ from jedi.ablate.grid import (
     parse_variants,
     resumes,
 )
-from jedi.ablate.local import run_local
+from jedi.ablate.local import RETRIES, run_local
 from jedi.ablate.precheck import check_cell_configs
 from jedi.ablate.ray_launcher import RayOptions, RayStartError, import_ray, run_ray
 from jedi.ablate.share import gpu_share
@@ -41,7 +41,8 @@ from jedi.games import UnknownGameError
 from jedi.run.configs import ConfigNotFoundError, resolve_config, resolve_config_dir
 
 EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 1, 2, 130
-LAUNCHER_FLAGS = {"max_parallel": ("local",), "address": ("ray",), "max_retries": ("ray",), "cpus_per_cell": ("ray", "slurm"),
+LAUNCHER_FLAGS = {"max_parallel": ("local",), "retries": ("local",), "address": ("ray",), "max_retries": ("ray",),
+                  "cpus_per_cell": ("ray", "slurm"),
                   "partition": ("slurm",), "time": ("slurm",), "mem": ("slurm",), "sbatch": ("slurm",),
                   "max_requeues": ("slurm",), "slurm_executor": ("slurm",)}
 GRID_ARGS = ("variants", "games", "seeds")
@@ -77,6 +78,9 @@ def build_parser() -> Parser:
     run.add_argument("--launcher", choices=("local", "ray", "slurm"), default="local", help="(default: %(default)s)")
     run.add_argument("--max-parallel", type=int,
                      help="local: cells at once (default: --cells-per-gpu per visible GPU, or 1)")
+    run.add_argument("--retries", type=int, help="local: restarts of a cell whose fit is killed by a signal (the OOM killer's "
+                                                 "SIGKILL), resuming from last.ckpt where there is one; as Ray's --max-retries "
+                                                 f"(default: {RETRIES})")
     share = p.add_argument_group("resources (every launcher; a fit runs on one device)")
     share.add_argument("--cells-per-gpu", type=int,
                        help="K cells share each GPU, each capped at 0.95/K of its memory (default: 1)")
@@ -119,7 +123,7 @@ def check_args(args: argparse.Namespace, extra: list[str]) -> None:
     for name, launchers in LAUNCHER_FLAGS.items():
         if getattr(args, name) is not None and args.launcher not in launchers:
             raise GridError(f"--{name.replace('_', '-')} is a --launcher {' or '.join(launchers)} option")
-    for name in ("max_parallel", "max_retries", "max_requeues", "gpus_per_cell", "cpus_per_cell"):
+    for name in ("max_parallel", "retries", "max_retries", "max_requeues", "gpus_per_cell", "cpus_per_cell"):
         value = getattr(args, name)
         if value is not None and (value < 0 or (value == 0 and name in ("max_parallel", "cpus_per_cell"))):
             minimum = {"max_parallel": ">= 1", "cpus_per_cell": "> 0"}.get(name, ">= 0")
@@ -178,7 +182,7 @@ def launch(args: argparse.Namespace, statuses: dict[Cell, Status], extra: list[s
     """Run the pending cells with the chosen launcher."""
     share = gpu_share(args.gpus_per_cell, args.cells_per_gpu)
     if args.launcher == "local":
-        run_local(statuses, extra, display, args.max_parallel, share)
+        run_local(statuses, extra, display, args.max_parallel, share, RETRIES if args.retries is None else args.retries)
     elif args.launcher == "slurm":
         run_slurm(statuses, extra, display, slurm_options(args))
     else:

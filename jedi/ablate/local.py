@@ -20,6 +20,7 @@ from jedi.run.resources import omp_threads
 POLL_S = 1.0
 STOP_GRACE_S = 30.0  # a fit stopped by SIGTERM gets this long before SIGKILL
 LOCK_WAIT_S = 120.0  # a cell's start waits this long for an earlier fit of it (a lost worker's, stopping) to exit
+RETRIES = 3  # restarts of a cell whose fit was killed by a signal, as Ray's default max_retries (RayOptions)
 
 
 def cell_threads(cpus: float, cells: int = 1) -> int:
@@ -96,6 +97,23 @@ def finished_status(cell: Cell, returncode: int) -> Status:
     return Status(FAILED, f"exit {returncode}" if returncode else "exit 0 without scores.json")
 
 
+def died(returncode: int) -> bool:
+    """Whether the fit was killed by a signal (the OOM killer's SIGKILL, say) rather than exiting: a retry may finish it."""
+    return returncode < 0
+
+
+def plural(n: int, word: str) -> str:
+    """`1 retry`, `2 retries`."""
+    return f"{n} {word}" if n == 1 else f"{n} {word[:-1]}ies"
+
+
+def after_retries(status: Status, retried: int) -> Status:
+    """The cell's final status, saying how often it was retried: `done (after 1 retry)`, `failed (exit -9 after 3 retries)`."""
+    if not retried:
+        return status
+    return Status(status.state, f"{status.detail + ' ' if status.detail else ''}after {plural(retried, 'retry')}")
+
+
 def visible_gpus() -> list[str]:
     """The GPUs this process may use, as CUDA_VISIBLE_DEVICES entries for the cells."""
     visible = os.environ.get("CUDA_VISIBLE_DEVICES")
@@ -107,10 +125,11 @@ def visible_gpus() -> list[str]:
 
 
 def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDisplay, max_parallel: int | None,
-              share: GpuShare | None = None) -> None:
+              share: GpuShare | None = None, retries: int = RETRIES) -> None:
     """Run every pending cell, `max_parallel` at once (default: `share.cells_per_gpu` per GPU, or one), each on the
     least busy GPU with its part of the GPU's memory, each with an equal share of this process's cores as its torch
-    threads. More cells at once than GPUs x cells-per-GPU put more cells on each GPU, each with a smaller share."""
+    threads. More cells at once than GPUs x cells-per-GPU put more cells on each GPU, each with a smaller share.
+    A cell whose fit is killed by a signal is started again, up to `retries` times, resuming from its last.ckpt."""
     share = share or GpuShare()
     gpus = visible_gpus() if share.gpus is not False else []
     max_parallel = max_parallel or max(1, len(gpus) * share.cells_per_gpu)
@@ -118,6 +137,7 @@ def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDispl
     threads = cell_threads(len(os.sched_getaffinity(0)), max_parallel)
     queue = [cell for cell, status in statuses.items() if status.state == PENDING]
     running: dict[Cell, tuple[subprocess.Popen, str | None]] = {}
+    retried: Counter[Cell] = Counter()
     try:
         while queue or running:
             while queue and len(running) < max_parallel:
@@ -127,11 +147,20 @@ def run_local(statuses: dict[Cell, Status], extra: list[str], display: GridDispl
                 pinned = {"CUDA_VISIBLE_DEVICES": gpu, **share.env(per_gpu)} if gpu is not None else share.env(1)
                 env = cell_env(threads, pinned)
                 running[cell] = (start_cell(cell, extra, env), gpu)
-                statuses[cell] = Status(RUNNING, f"GPU {gpu}" if gpu is not None else "")
+                where = [f"GPU {gpu}"] if gpu is not None else []
+                again = [f"retry {retried[cell]}/{retries}"] if retried[cell] else []
+                statuses[cell] = Status(RUNNING, ", ".join(where + again))
             for cell, (process, _) in list(running.items()):
-                if process.poll() is not None:
-                    statuses[cell] = finished_status(cell, process.returncode)
-                    del running[cell]
+                if process.poll() is None:
+                    continue
+                del running[cell]
+                if died(process.returncode) and retried[cell] < retries and not is_finished(cell):
+                    signal_group(process, signal.SIGKILL)  # its evaluation workers, which may hold the run's lock
+                    retried[cell] += 1
+                    queue.insert(0, cell)  # next into the freed slot; start_cell resumes it from last.ckpt if there is one
+                    statuses[cell] = Status(PENDING, f"exit {process.returncode}, retry {retried[cell]}/{retries} next")
+                else:
+                    statuses[cell] = after_retries(finished_status(cell, process.returncode), retried[cell])
             display.refresh()
             if running:
                 time.sleep(POLL_S)

@@ -39,6 +39,8 @@ from jedi.training.progress import Progress
 CONFIG_FILE = "config.yaml"
 DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS)  # a write the disk refused: one line, exit 1
 RESUME_HINT = " (the last checkpoint and its replay are intact: make room, then resume with --ckpt_path last)"
+FRESH_HINT = " (no checkpoint was written yet: make room, then start the fit again)"  # a fit refused before its first
+AGAIN_HINT = " (make room, then run it again)"  # jedi evaluate, which writes no checkpoint or replay
 CONFIG_FLAGS = ("--config", "-c")
 
 
@@ -46,6 +48,14 @@ def set_cpu_threads() -> None:
     """Without CUDA, set torch's thread count to `cpu_threads()` (Lightning leaves it alone)."""
     if not torch.cuda.is_available():
         torch.set_num_threads(cpu_threads())
+
+
+def disk_hint(command: str, run_root: Path | None) -> str:
+    """What to do after a write the disk refused: resume a fit from its last.ckpt (a refused write leaves it and its
+    replay as they were), start again a fit that wrote none yet, or run `jedi evaluate` again."""
+    if command != "jedi fit":
+        return AGAIN_HINT
+    return RESUME_HINT if run_root is not None and (run_root / "checkpoints" / "last.ckpt").is_file() else FRESH_HINT
 
 
 def resolve_checked_config(cfg: Namespace) -> None:
@@ -76,6 +86,16 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
     Every run lives in `trainer.default_root_dir` (default `runs/<game>-seed<seed>`): config.yaml, checkpoints/,
     replay/, tensorboard/, csv/, scores.json.
     """
+
+    run_root: Path | None = None  # the fit's run directory, once its config is resolved
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        """LightningCLI's; a write the disk refused carries the run directory out (`run_root`), for `disk_hint`."""
+        try:
+            super().__init__(*args, **kwargs)
+        except (CheckpointWriteError, StorageFullError, OSError) as e:
+            e.run_root = self.run_root
+            raise
 
     @staticmethod
     def subcommands() -> dict[str, set[str]]:
@@ -129,7 +149,7 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         if self.print_config_options is not None:
             print_config(self._parser(self.subcommand), cfg, self.print_config_options)
         if self.subcommand == "fit":
-            root = Path(cfg.trainer.default_root_dir)
+            root = self.run_root = Path(cfg.trainer.default_root_dir)
             fresh = cfg.get("ckpt_path") is None
             if fresh and not cfg.get("overwrite"):
                 refuse_existing_run(root, cfg.trainer.max_epochs, cfg.collector.budget)
@@ -188,7 +208,7 @@ def main(argv: list[str]) -> int:
         print(f"{command}: error: {e}\n{command} --help lists every key", file=sys.stderr)
         return 2
     except (CheckpointWriteError, StorageFullError) as e:
-        print(f"{command}: error: {e}{RESUME_HINT}", file=sys.stderr)
+        print(f"{command}: error: {e}{disk_hint(command, getattr(e, 'run_root', None))}", file=sys.stderr)
         return 1
     except (CheckpointError, CompileError, ExistingRunError, OneDeviceError, PhaseError, ReplayError, RunLockedError,
             UnknownGameError) as e:
@@ -197,6 +217,7 @@ def main(argv: list[str]) -> int:
     except OSError as e:
         if e.errno not in DISK_ERRNOS:
             raise
-        print(f"{command}: error: {e.filename or 'a run file'}: {e.strerror}{RESUME_HINT}", file=sys.stderr)
+        hint = disk_hint(command, getattr(e, "run_root", None))
+        print(f"{command}: error: {e.filename or 'a run file'}: {e.strerror}{hint}", file=sys.stderr)
         return 1
     return 0

@@ -69,8 +69,8 @@ class AtomicCheckpointIO(TorchCheckpointIO):
             error = e if isinstance(e, OSError) else e.__context__
             if not isinstance(error, OSError):
                 raise
-            raise CheckpointWriteError(f"{path}: cannot write the checkpoint ({error.strerror or error}); the previous one is "
-                                       "unchanged") from None
+            kept = "; the previous one is unchanged" if path.is_file() else ""  # replaced only once the new one is whole
+            raise CheckpointWriteError(f"{path}: cannot write the checkpoint ({error.strerror or error}){kept}") from None
         finally:
             tmp.unlink(missing_ok=True)
         directory = os.open(path.parent, os.O_RDONLY)

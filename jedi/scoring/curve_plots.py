@@ -19,18 +19,16 @@ FIGURES: dict[str, tuple[Axis, float, str]] = {  # file: (x, scale of x, x label
 }
 
 
-def write_curve_plots(curves: list[Curve], out_dir: Path, *, reps: int = 2000, seed: int = 0,
-                      confidence: float = 0.95) -> list[Path]:
-    """Write both learning-curve figures into out_dir; returns the paths written."""
+def draw_curve_figures(curves: list[Curve], *, reps: int = 2000, seed: int = 0,
+                       confidence: float = 0.95) -> dict[str, Figure]:
+    """Both learning-curve figures, drawn and not saved, by their file names: Figures on an Agg canvas."""
     by_game = group_curves(curves)
     methods = list(dict.fromkeys(c.method for c in curves))
     palette = matplotlib.colormaps["tab10" if len(methods) <= 10 else "tab20"].colors
     colours = {m: palette[i % len(palette)] for i, m in enumerate(methods)}
     cols = min(4, len(by_game))
     rows = math.ceil(len(by_game) / cols)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
+    drawn = {}
     with matplotlib.rc_context(STYLE):
         for name, (axis, scale, label) in FIGURES.items():
             fig = Figure(figsize=(4 * cols, 3 * rows), layout="constrained")  # no pyplot: headless
@@ -47,6 +45,18 @@ def write_curve_plots(curves: list[Curve], out_dir: Path, *, reps: int = 2000, s
                 ax.set_ylabel("evaluation return")
                 ax.legend(fontsize=8)
             fig.suptitle(f"mean over seeds, {confidence:.0%} bootstrap interval shaded")
+            drawn[name] = fig
+    return drawn
+
+
+def write_curve_plots(curves: list[Curve], out_dir: Path, *, reps: int = 2000, seed: int = 0,
+                      confidence: float = 0.95) -> list[Path]:
+    """Write both learning-curve figures (`draw_curve_figures`) into out_dir; returns the paths written."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    with matplotlib.rc_context(STYLE):
+        for name, fig in draw_curve_figures(curves, reps=reps, seed=seed, confidence=confidence).items():
             fig.savefig(out_dir / name, dpi=120)
             paths.append(out_dir / name)
     return paths

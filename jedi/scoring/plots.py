@@ -282,19 +282,16 @@ def _task_features(fig: Figure, methods: list[MethodScores], colours: dict[str, 
     axes[0].set_ylabel("Mean HNS over the group's games")
 
 
-def write_plots(
+def draw_figures(
     methods: list[MethodScores],
     split: Split,
     summary: dict,
-    out_dir: Path,
     *,
     reps: int = 2000,
     seed: int = 0,
     confidence: float = 0.95,
-) -> list[Path]:
-    """Write the paper's figures as PNGs into out_dir (created if needed); returns the paths written."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+) -> dict[str, Figure]:
+    """The paper's figures, drawn and not saved, by their file names (`t_plot.png`, ...): Figures on an Agg canvas."""
     colours = method_colours(methods)
     figures: dict[str, tuple[dict[str, Any], Callable[[Figure], None]]] = {
         "t_plot.png": (dict(figsize=(8, 6.5)), lambda fig: _t_plot(fig, methods, summary, colours)),
@@ -309,12 +306,32 @@ def write_plots(
         ),
         "task_features.png": (dict(figsize=(13, 5), layout="constrained"), lambda fig: _task_features(fig, methods, colours)),
     }
-    paths = []
+    drawn = {}
     with matplotlib.rc_context(STYLE):
         for name, (options, draw) in figures.items():
             fig = Figure(**options)  # no pyplot: headless, and the user's backend is left alone
             FigureCanvasAgg(fig)
             draw(fig)
+            drawn[name] = fig
+    return drawn
+
+
+def write_plots(
+    methods: list[MethodScores],
+    split: Split,
+    summary: dict,
+    out_dir: Path,
+    *,
+    reps: int = 2000,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> list[Path]:
+    """Write the paper's figures (`draw_figures`) as PNGs into out_dir (created if needed); returns the paths written."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    with matplotlib.rc_context(STYLE):
+        for name, fig in draw_figures(methods, split, summary, reps=reps, seed=seed, confidence=confidence).items():
             fig.savefig(out_dir / name, dpi=150, bbox_inches="tight")
             paths.append(out_dir / name)
     return paths

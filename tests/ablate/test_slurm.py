@@ -4,6 +4,7 @@ Breakout (configs/debug.yaml). CI installs Slurm and sets JEDI_REQUIRE_SLURM=1, 
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -31,8 +32,9 @@ SLURM_ARGS = ("--launcher", "slurm", "--gpus-per-cell", "0", "--cpus-per-cell", 
 @pytest.fixture(scope="module")
 def slurm(tmp_path_factory) -> dict[str, str]:
     """The environment of a client of a one-node Slurm cluster started for these tests (stopped after them)."""
-    pytest.importorskip("submitit")
     reason = slurm_local.unavailable()
+    if reason is None and importlib.util.find_spec("submitit") is None:
+        reason = 'submitit is not installed (pip install -e ".[slurm]")'
     if reason:
         if os.environ.get("JEDI_REQUIRE_SLURM") == "1":
             pytest.fail(f"JEDI_REQUIRE_SLURM=1 but {reason}")
@@ -119,18 +121,30 @@ def test_submitits_local_executor_runs_the_same_jobs_without_slurm(tmp_path):
     assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in done.stdout
 
 
+def refused(out, *args: str) -> list[str]:
+    """`jedi ablate ARGS` that must be refused with exit status 2: its stderr's lines."""
+    done = subprocess.run(ablate_argv(out, *args), cwd=ROOT, text=True, capture_output=True, timeout=300)
+    assert done.returncode == 2, (args, done.stderr[-3000:])
+    return done.stderr.strip().splitlines()
+
+
 def test_slurm_options_are_checked_before_anything_is_submitted(tmp_path):
+    pytest.importorskip("submitit")  # without it, `--launcher slurm` stops first at the missing extra (test_grid.py)
     out = tmp_path / "grid"
     for args, error in [(("--time", "soon"), "--time 'soon': expected minutes or a Slurm time"),
                         (("--mem", "lots"), "--mem 'lots': expected a size like 16G"),
                         (("--sbatch", "account=lab"), "--sbatch 'account=lab': expected a long sbatch option"),
                         (("--cpus-per-cell", "1.5"), "--cpus-per-cell 1.5: Slurm gives whole CPUs"),
-                        (("--gpus-per-cell", "0.3"), "--gpus-per-cell 0.3: expected 0, 1 or 1/K"),
-                        (("--max-parallel", "2"), "--max-parallel is a --launcher local option")]:
-        done = subprocess.run(ablate_argv(out, "--launcher", "slurm", *args), cwd=ROOT, text=True, capture_output=True,
-                              timeout=300)
-        lines = done.stderr.strip().splitlines()
-        assert done.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"jedi ablate: error: {error}"), (args, lines)
+                        (("--gpus-per-cell", "0.3"), "--gpus-per-cell 0.3: expected 0, 1 or 1/K")]:
+        lines = refused(out, "--launcher", "slurm", *args)
+        assert len(lines) == 1 and lines[0].startswith(f"jedi ablate: error: {error}"), (args, lines)
     assert not out.exists()
-    done = subprocess.run(ablate_argv(out, "--partition", "gpu"), cwd=ROOT, text=True, capture_output=True, timeout=300)
-    assert done.returncode == 2 and "--partition is a --launcher slurm option" in done.stderr
+
+
+def test_options_of_another_launcher_are_refused_with_or_without_submitit(tmp_path):
+    out = tmp_path / "grid"
+    lines = refused(out, "--launcher", "slurm", "--max-parallel", "2")
+    assert len(lines) == 1 and lines[0].startswith("jedi ablate: error: --max-parallel is a --launcher local option"), lines
+    lines = refused(out, "--partition", "gpu")
+    assert len(lines) == 1 and lines[0].startswith("jedi ablate: error: --partition is a --launcher slurm option"), lines
+    assert not out.exists()

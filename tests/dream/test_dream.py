@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -82,8 +83,26 @@ def test_real_actions_are_the_replays_while_the_episode_lasts(loaded):
     out = dream(agent.world_model, agent.actor_critic.net, contexts, 6, "real", torch.Generator().manual_seed(0))
     valid = contexts.valid
     assert torch.equal(out.action[valid], contexts.real_action[valid])
-    assert out.end.shape == (8, 6) and ((out.end >= 0) & (out.end <= 1)).all()
-    assert torch.allclose(out.reward_p.sum(-1), torch.ones(8, 6))
+
+
+def test_rs_reward_and_end_along_the_dream_are_r_reading_the_context_then_the_imagined_states(loaded):
+    agent, replay = loaded
+    agent = copy.deepcopy(agent)  # an R with every weight drawn at random reads its states and actions (2 epochs: hardly)
+    generator = torch.Generator().manual_seed(6)
+    for p in agent.world_model.reward_end.parameters():
+        p.data = torch.randn(p.shape, generator=generator) * 0.2
+    contexts = sample_contexts(replay, np.random.default_rng(2), count=8, n=4, horizon=6)
+    out = dream(agent.world_model, agent.actor_critic.net, contexts, 6, "real", torch.Generator().manual_seed(0))
+    r, n = agent.world_model.reward_end, contexts.obs.shape[1]
+    states = torch.cat([out.context_z, out.z], dim=1)  # (8, n + 6, *S): z_0 .. z_{n-1}, then the imagined ones
+    actions = torch.cat([contexts.action, out.action], dim=1)  # (8, n - 1 + 6): the action taken at each state
+    with torch.no_grad():  # R over the whole sequence in one pass, its recurrent state carried from the first state
+        reward_logits, end_logits, _ = r(states[:, :-1], actions, states[:, 1:] if r.pair else None)
+    # the same float32 computation batched otherwise: within sqrt(eps) of probabilities of at most 1 (a step, an
+    # action or the burnt-in context off moves them by ~1e-2)
+    tolerance = dict(rtol=0, atol=torch.finfo(torch.float32).eps ** 0.5)
+    torch.testing.assert_close(out.reward_p, reward_logits[:, n - 1:].softmax(-1), **tolerance)
+    torch.testing.assert_close(out.end, end_logits[:, n - 1:].softmax(-1)[..., 1], **tolerance)
 
 
 def test_the_probe_decodes_held_out_frames_better_than_their_mean_frame_and_leaves_the_agent_unchanged(loaded):
@@ -109,16 +128,39 @@ def test_the_probe_trains_on_the_nhwc_latents_of_a_channels_last_agent(loaded):
     assert len(lines) == 20 and lines[-1].startswith("probe decoder: update 20/20, loss ")  # progress, every update
 
 
-def test_a_perfect_dream_scores_the_probes_own_floor(loaded):
+def test_the_dreams_latent_error_and_psnr_are_its_imagined_states_against_the_real_continuation(loaded):
+    """Recomputed here in float64: the real states are E's of the real frames that followed each context; the
+    latent error of step t, the imagined states' squared error over the real states' variance; PSNR, the decoded
+    imagined (and, the probe's floor, the decoded real) frames against the real ones."""
     agent, replay = loaded
     contexts = sample_contexts(replay, np.random.default_rng(3), count=6, n=4, horizon=5)
     out = dream(agent.world_model, agent.actor_critic.net, contexts, 5, "real", torch.Generator().manual_seed(0))
-    out.z = out.real_z.clone()  # an oracle: the imagined states are the encoded real ones
-    metrics = dream_metrics(out, contexts, Probe(agent.world_model.dynamics))
-    reached = [t for t in range(5) if metrics["real_steps"][t]]
-    assert reached and all(metrics["latent_error"][t] == 0 for t in reached)
-    assert all(metrics["psnr"][t] == metrics["probe_psnr"][t] for t in reached)
-    assert all(metrics["latent_error"][t] is None for t in range(5) if t not in reached)
+    probe = Probe(agent.world_model.dynamics)
+    metrics = dream_metrics(out, contexts, probe)
+    valid = contexts.valid  # (6, 5)
+    eps = torch.finfo(torch.float32).eps
+    with torch.no_grad():
+        each = agent.world_model.encode(contexts.real_obs[valid][:, None])[:, 0]  # each real frame alone
+    torch.testing.assert_close(out.real_z[valid], each, rtol=0, atol=eps ** 0.5 * each.abs().max())
+    real_z, z = out.real_z.double(), out.z.double()
+    variance = real_z[valid].var()
+    # float32 sums of n terms are within n eps of the float64 ones (relative), n the states' or the frames' size
+    latent_tolerance = real_z[valid].numel() * eps
+    psnr_tolerance = 10 / math.log(10) * contexts.real_obs[0, 0].numel() * eps  # dB, from the MSE's relative error
+    for t in range(5):
+        rows = valid[:, t]
+        if not rows.any():
+            assert metrics["latent_error"][t] is None and metrics["psnr"][t] is None
+            continue
+        error = ((z[rows, t] - real_z[rows, t]) ** 2).flatten(1).mean(1).mean() / variance
+        assert metrics["latent_error"][t] == pytest.approx(float(error), rel=latent_tolerance) and error > 0
+        real = contexts.real_obs[rows, t].double() / 255  # (k, 3, H, W) in [0, 1]
+        with torch.no_grad():
+            for name, states in (("psnr", out.z[rows, t]), ("probe_psnr", out.real_z[rows, t])):
+                decoded = (probe(states).double() + 1) / 2
+                psnr = (10 * torch.log10(1 / ((decoded - real) ** 2).flatten(1).mean(1))).mean()
+                assert metrics[name][t] == pytest.approx(float(psnr), abs=psnr_tolerance), (name, t)
+    assert metrics["real_steps"] == valid.sum(0).tolist()
 
 
 def test_r_that_never_predicts_an_event_scores_the_base_rate_and_an_oracle_recalls_every_event(loaded):
@@ -224,5 +266,14 @@ def test_interactive_play_takes_the_actions_of_a_scripted_key_sequence_headless(
                   [key(pygame.KEYDOWN, key=pygame.K_ESCAPE)]])
     contexts = sample_contexts(replay, np.random.default_rng(4), 1, 4, 1)
     game = WorldModelGame(agent.world_model, Probe(agent.world_model.dynamics), contexts, torch.Generator().manual_seed(0))
-    taken = play(game, ["LEFT", "NOOP", "RIGHT"], fps=1000, events=lambda: next(ticks))
+    frames, shown = [], []  # each step's imagined frame, and the window's pixels at each flip
+    step, flip = game.step, pygame.display.flip
+    monkeypatch.setattr(game, "step", lambda action: frames.append(step(action)) or frames[-1])
+    monkeypatch.setattr(pygame.display, "flip", lambda: shown.append(
+        pygame.surfarray.array3d(pygame.display.get_surface()).swapaxes(0, 1)) or flip())
+    taken = play(game, ["LEFT", "NOOP", "RIGHT"], scale=3, fps=1000, events=lambda: next(ticks))
     assert taken == [2, 2, 0, 1] and game.steps == 4  # right, still right, left, nothing held: NOOP
+    assert len(shown) == len(frames) == 4
+    for (frame, _, _), window in zip(frames, shown, strict=True):  # the window shows the imagined frame at 3x
+        big = frame.repeat(3, axis=0).repeat(3, axis=1)
+        assert window.shape == (big.shape[0] + 24, big.shape[1], 3) and np.array_equal(window[:big.shape[0]], big)

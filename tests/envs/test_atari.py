@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import csv
+from pathlib import Path
+
+import ale_py
+import ale_py.roms
 import cv2
 import gymnasium
 import numpy as np
 import pytest
 
+import jedi
 from jedi.envs import ale_id, make_atari_env, make_env
 from jedi.games import ATARI100K, UnknownGameError, games
 
@@ -27,12 +33,38 @@ def rollout(env: gymnasium.Env, actions: list[int], seed: int | None = None) -> 
     return np.stack(frames), infos
 
 
-def test_table_is_the_scoring_table() -> None:
+def shipped_csv(name: str) -> list[dict[str, str]]:
+    """A data CSV's rows read from the file itself, as shipped in the package (not through jedi.games)."""
+    with (Path(jedi.__file__).parent / "data" / name).open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_table_is_the_shipped_csvs_in_their_task_order() -> None:
+    tasks, reference = shipped_csv("atari100k_tasks.csv"), shipped_csv("atari100k_reference_scores.csv")
+    assert list(ATARI100K) == [row["game"] for row in tasks] and len(tasks) == 26
+    assert sorted(row["game"] for row in reference) == sorted(ATARI100K)
+    scores = {row["game"]: row for row in reference}
+    for row in tasks:
+        game = ATARI100K[row["game"]]
+        assert (game.name, game.num_actions, game.shooter, game.paper_subset) == (
+            row["game"], int(row["num_actions"]), {"0": False, "1": True}[row["shooter"]], row["paper_subset"])
+        assert (game.random, game.human) == (float(scores[game.name]["random"]), float(scores[game.name]["human"]))
+        assert game.random < game.human  # the human reference is above the random one in every game
+    assert [row["paper_subset"] for row in tasks].count("AO") == 13
     assert dict(ATARI100K) == games()
-    assert len(ATARI100K) == 26
-    assert sorted(g.paper_subset for g in ATARI100K.values()).count("AO") == 13
     with pytest.raises(TypeError):
         ATARI100K["Pong"] = ATARI100K["Breakout"]  # type: ignore[index]
+
+
+def test_each_games_action_count_is_its_roms_minimal_action_set() -> None:
+    """ALE itself, not the env factory: each game's ROM (its id, CamelCase name without the underscores) loaded in a
+    bare ALEInterface."""
+    roms = {rom.replace("_", ""): rom for rom in ale_py.roms.get_all_rom_ids()}
+    for name, game in ATARI100K.items():
+        ale = ale_py.ALEInterface()
+        ale.setLoggerMode(ale_py.LoggerMode.Error)
+        ale.loadROM(ale_py.roms.get_rom_path(roms[name.lower()]))
+        assert len(ale.getMinimalActionSet()) == game.num_actions, name
 
 
 @pytest.mark.parametrize("game", list(ATARI100K))

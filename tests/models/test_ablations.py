@@ -43,8 +43,13 @@ def test_the_decoders_reconstruction_gradient_reaches_the_encoder_in_proportion_
     g2 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=2.0), batch)
     plain = encoder_grad(build(LatentDiffusion, random_switch=0.0), batch)
     torch.testing.assert_close(g0, plain)  # weight 0: exactly JEDI's gradient
-    assert (g1 - g0).abs().max() > 1e-6  # the reconstruction changes E's gradient ...
-    torch.testing.assert_close(g2 - g0, 2 * (g1 - g0), rtol=1e-4, atol=1e-7)  # ... linearly in its weight
+    # float32 rounding alone: each gradient is a sum over at most the batch's n pixel values, within n * eps of its
+    # scale (the gamma_n bound of a sum); the residual adds g2, -2 g1 and g0, four such errors
+    eps, n = torch.finfo(torch.float32).eps, batch["obs"].numel()
+    rounding = 4 * n * eps * max(g.norm() for g in (g0, g1, g2))
+    reconstruction = (g1 - g0).norm()
+    assert reconstruction > 4 * rounding  # the reconstruction changes E's gradient (far beyond rounding) ...
+    assert (g2 - g0 - 2 * (g1 - g0)).norm() <= rounding  # ... linearly in its weight (ignored or squared: >= it)
 
 
 def test_the_decoder_maps_paper_latents_back_to_64x64_frames():

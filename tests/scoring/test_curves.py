@@ -90,3 +90,28 @@ def test_report_draws_the_learning_curves_of_the_runs_against_env_steps_and_wall
             width, height = image.size
         assert width > 2 * height  # two games side by side in one row of panels
     assert json.loads((tmp_path / "summary.json").read_text())["methods"]["JEDI"]
+
+
+def test_the_learning_curves_draw_each_games_mean_over_seeds_against_env_steps_and_hours(tmp_path, monkeypatch):
+    from jedi.scoring import curve_plots
+    from jedi.scoring.report import main
+
+    returns = {1: (-20.0, -18.0), 2: (-21.0, -15.0)}
+    for seed, (r1, r2) in returns.items():
+        write_run(tmp_path / "runs" / f"pong{seed}", "JEDI", "Pong", seed, [1000, 2000], [r1, r2], seconds_per_step=0.01)
+    write_run(tmp_path / "runs" / "alien1", "JEDI", "Alien", 1, [1000, 3000], [200.0, 300.0], seconds_per_step=0.02)
+    drawn = {}
+    draw = curve_plots.draw_curve_figures
+    monkeypatch.setattr(curve_plots, "draw_curve_figures", lambda *args, **kwargs: drawn.update(draw(*args, **kwargs)) or drawn)
+    assert main(["--runs", str(tmp_path / "runs"), "--plots", str(tmp_path / "fig"), "--quiet", "--reps", "50"]) == 0
+    pong_mean = [(returns[1][k] + returns[2][k]) / 2 for k in range(2)]
+    for name, pong_x, alien_x in (("learning_curves_env_steps.png", [1000, 2000], [1000, 3000]),
+                                  ("learning_curves_wall_clock.png", [10 / 3600, 20 / 3600], [20 / 3600, 60 / 3600])):
+        panels = {ax.get_title(): ax for ax in drawn[name].axes}
+        assert list(panels) == ["Alien", "Pong"]  # one panel per game, sorted
+        (pong,), (alien,) = panels["Pong"].get_lines(), panels["Alien"].get_lines()
+        assert pong.get_label() == "JEDI (2 seeds)" and alien.get_label() == "JEDI (1 seeds)"
+        np.testing.assert_allclose(pong.get_xdata(), pong_x, rtol=1e-12)
+        np.testing.assert_allclose(alien.get_xdata(), alien_x, rtol=1e-12)
+        assert pong.get_ydata().tolist() == pong_mean and alien.get_ydata().tolist() == [200.0, 300.0]
+        assert len(panels["Pong"].collections) == 1 and not panels["Alien"].collections  # a band only over 2+ seeds

@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from jedi.games import games, read_data_csv
@@ -47,6 +48,30 @@ def test_published_per_seed_json_end_to_end(baselines, paper_aggregates, tmp_pat
     assert "| DIAMOND-repro |" in md.read_text()
     assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == sorted(
         ["t_plot.png", "per_game.png", "aggregates.png", "profiles.png", "task_features.png"])
+
+
+def test_the_reports_figures_draw_the_scores_it_was_given(baselines, tmp_path, monkeypatch):
+    from jedi.scoring import plots
+    from jedi.scoring.report import main
+
+    path = _published_json(baselines, tmp_path)
+    drawn = {}
+    draw = plots.draw_figures
+    monkeypatch.setattr(plots, "draw_figures", lambda *args, **kwargs: drawn.update(draw(*args, **kwargs)) or drawn)
+    out, fig = tmp_path / "out.json", tmp_path / "fig"
+    assert main(["--scores", str(path), "--json", str(out), "--plots", str(fig), "--quiet", "--reps", "200"]) == 0
+    assert sorted(p.name for p in fig.iterdir()) == sorted(drawn)  # the figures saved are these
+    doc = json.loads(out.read_text())["methods"]["DIAMOND-repro"]
+    (point,) = drawn["t_plot.png"].axes[0].containers  # the method's point at its HO and AO means
+    xy = (float(np.atleast_1d(point.lines[0].get_xdata())[0]), float(np.atleast_1d(point.lines[0].get_ydata())[0]))
+    assert xy == pytest.approx((doc["human_optimal"]["mean"], doc["agent_optimal"]["mean"]))
+    # each game's bar: the mean HNS of the file's raw scores, (score - random) / (human - random), capped at 1 (one method)
+    raw = json.loads(path.read_text())
+    hns = {g: np.mean([(x - games()[g].random) / (games()[g].human - games()[g].random) for x in xs]) for g, xs in raw.items()}
+    ax = drawn["per_game.png"].axes[0]
+    (bars,) = ax.containers
+    heights = dict(zip((t.get_text() for t in ax.get_xticklabels()), (b.get_height() for b in bars), strict=True))
+    assert heights == pytest.approx({g: min(v, 1.0) for g, v in hns.items()})
 
 
 def test_json_has_the_documented_shape(tmp_path):

@@ -13,7 +13,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+import yaml
 
+from jedi.agent.agent import Agent
 from jedi.agent.open_loop import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
 from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
 from tests.test_fit_command import ONE_THREAD, jedi
@@ -156,15 +158,48 @@ def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learn
     for row in rows:
         errors = [float(row[f"diagnostics/latent_error_step{k}"]) for k in range(1, 7)]
         assert all(e > 0 and math.isfinite(e) for e in errors)
-        for source in ("real", "imagined"):
-            assert 0 <= float(row[f"diagnostics/reward_accuracy_{source}"]) <= 1
-            assert 0 <= float(row[f"diagnostics/end_accuracy_{source}"]) <= 1
-        # a 10-frame Catch segment is a whole episode: one reward of +-1, at its last step; 8 segments
-        assert float(row["diagnostics/true_return"]) * 4 in {-4.0, -3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0, 4.0}
+        # a 10-frame Catch segment is a whole episode: one reward of +-1 and the end, at its last step; 8 segments,
+        # so R's accuracy on the imagined states is right on k of the 8 rewards and ends, and on j of the 32 other steps
+        for name, count in (("reward_accuracy", 8), ("end_accuracy", 8), ("no_end_accuracy", 32)):
+            hits = float(row[f"diagnostics/{name}_imagined"]) * count
+            assert hits == round(hits), (name, hits)
     with (without / "csv" / "metrics.csv").open() as f:
         assert not any(k.startswith("diagnostics/") for k in next(csv.reader(f)))
     a, b = final_state(with_diagnostics), final_state(without)
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_the_logged_scores_of_r_on_real_states_are_those_of_the_epochs_model_on_its_replay(tiny_runs):
+    """Recomputed here from each epoch's checkpoint and replay: the diagnostics' segments (their seed and epoch), E's
+    states of them, R's reward sign and end along them, scored on the steps after the conditioning."""
+    run, _ = tiny_runs
+    seed = int(yaml.safe_load((run / "config.yaml").read_text())["seed_everything"])  # diagnostics.seed follows it
+    with (run / "csv" / "metrics.csv").open() as f:
+        rows = [row for row in csv.DictReader(f) if row.get("diagnostics/latent_error_step1")]
+    assert [int(row["epoch"]) for row in rows] == [0, 1]
+    for epoch, row in enumerate(rows):
+        path = run / "checkpoints" / f"epoch{epoch + 1:04d}.ckpt"
+        agent = Agent.load_from_checkpoint(path, map_location="cpu", weights_only=True).eval()
+        world_model, n = agent.world_model, agent.world_model.dynamics.num_conditioning
+        replay = replay_at_checkpoint(run, torch.load(path, weights_only=True))
+        seg = open_loop_segments(replay, np.random.default_rng([seed, epoch]), 8, n + 6)
+        with torch.no_grad():
+            z = world_model.encode(seg["obs"])  # (8, n + 6, *S)
+            reward_logits, end_logits, _ = world_model.reward_end(z[:, :-1], seg["action"],
+                                                                   z[:, 1:] if world_model.reward_end.pair else None)
+        reward_p, end_p = reward_logits[:, n:].softmax(-1), end_logits[:, n:].softmax(-1)[..., 1]  # (8, 5, 3), (8, 5)
+        sign, ended = seg["reward"][:, n:].sign(), seg["terminated"][:, n:].bool()  # (8, 5) each
+        rewarded = sign != 0
+        assert int(rewarded.sum()) == int(ended.sum()) == 8  # one reward and one end a segment (the other test's counts)
+        expected = {"reward_accuracy": (reward_p.argmax(-1) - 1 == sign)[rewarded].float().mean(),
+                    "end_accuracy": (end_p > 0.5)[ended].float().mean(),
+                    "no_end_accuracy": (end_p <= 0.5)[~ended].float().mean(),
+                    "predicted_return": (reward_p[..., 2] - reward_p[..., 0]).sum(-1).mean()}
+        # float32 sums of 40 probabilities of at most 1, and logged as float32: within 40 eps of each other
+        tolerance = 40 * torch.finfo(torch.float32).eps
+        for name, value in expected.items():
+            assert float(row[f"diagnostics/{name}_real"]) == pytest.approx(float(value), abs=tolerance), (epoch, name)
+        assert float(row["diagnostics/true_return"]) == float(sign.sum(-1).mean())
 
 
 def test_open_loop_tool_reads_a_periodic_checkpoint_with_the_replay_it_was_saved_with(tiny_runs):

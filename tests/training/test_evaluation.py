@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
+import math
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -47,8 +49,12 @@ def test_each_evaluation_is_a_row_of_evaluations_csv_at_the_env_steps_of_its_epo
     assert [tuple(row) for row in table] == [EVALUATION_COLUMNS] * 2
     # tiny Catch collects 90 random steps before epoch 1 and 30 before epoch 2 (collector budget 120)
     assert [(int(r["epoch"]), int(r["env_steps"]), int(r["episodes"])) for r in table] == [(1, 90, 3), (2, 120, 3)]
-    for row in table:
-        assert -1.0 <= float(row["return_mean"]) <= 1.0 and 0.0 <= float(row["return_std"]) <= 1.0  # Catch: +-1
+    rounding = 16 * sys.float_info.epsilon  # a few float64 roundings of numbers of size 1
+    for row in table:  # a Catch episode returns +1 (caught) or -1: 3 episodes, k caught, mean (2k - 3) / 3
+        mean, std = float(row["return_mean"]), float(row["return_std"])
+        caught = (mean + 1) / 2 * 3
+        assert caught == pytest.approx(round(caught), abs=rounding) and 0 <= round(caught) <= 3, row
+        assert std == pytest.approx(math.sqrt(1 - mean**2), abs=rounding), row  # the std of k +1s and 3 - k -1s
     assert 0 < float(table[0]["train_s"]) < float(table[1]["train_s"])
 
 

@@ -1,0 +1,42 @@
+"""JEDI learns a real Atari game on one CPU core (slow: about two hours): configs/atari_cpu.yaml as committed, as a
+user runs it, on one game and seed (JEDI_ATARI_GAME, JEDI_ATARI_SEED; default KungFuMaster, seed 1).
+
+The rule is docs/atari_cpu.md's: a game is clearly learned when at least 15 of the 100 final test episodes reach its
+threshold (tools/clearly_learned.py), which near-random policies reach in under 5% of episodes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+from clearly_learned import MIN_EPISODES, THRESHOLDS, episodes_at_threshold  # noqa: E402
+
+CONFIG = ROOT / "configs" / "atari_cpu.yaml"
+GAME = os.environ.get("JEDI_ATARI_GAME", "KungFuMaster")
+SEED = os.environ.get("JEDI_ATARI_SEED", "1")
+
+
+@pytest.mark.slow
+def test_the_committed_cpu_config_clearly_learns_an_atari_game(tmp_path):
+    assert GAME in THRESHOLDS, f"JEDI_ATARI_GAME must be one of {', '.join(THRESHOLDS)}"
+    run = tmp_path / "atari"
+    done = subprocess.run(
+        [sys.executable, "-m", "jedi", "fit", "--config", str(CONFIG), "--data.game", GAME, "--seed_everything", SEED,
+         "--trainer.default_root_dir", str(run)],
+        cwd=ROOT, capture_output=True, text=True, timeout=4 * 3600, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert done.returncode == 0, done.stderr[-3000:]
+    scores = json.loads((run / "scores.json").read_text())
+    config = yaml.safe_load(CONFIG.read_text())
+    assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == config["collector"]["budget"]
+    reached = episodes_at_threshold(GAME, scores["episode_returns"])
+    assert reached >= MIN_EPISODES, f"{reached} of 100 episodes at {THRESHOLDS[GAME]:g} or more (mean {scores['mean_return']})"
