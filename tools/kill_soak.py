@@ -3,8 +3,11 @@ append, each resumed with `--ckpt_path last` to its end and compared bit for bit
 
     python tools/kill_soak.py                          # 20 kills of tests/training/tiny_catch.yaml, 2 epochs
     python tools/kill_soak.py --kills 5 --json soak.json --out runs/kill_soak5
+    python tools/kill_soak.py --config tests/training/tiny_atari.yaml --kills 10 --out runs/kill_soak_atari
+    python tools/kill_soak.py --threads 2 --kills 5 --out runs/kill_soak_2threads
 
-Every fit runs on one thread (two-thread CPU reductions differ from run to run by ~1e-9). Kill i is, for i % 5:
+Every fit runs on one thread unless `--threads N` (then the table also gives each resumed run's largest weight
+difference from the uninterrupted one: multi-thread CPU reductions need not sum in the same order). Kill i is, for i % 5:
 0, inside checkpoint write number k (a half-written temporary file, `kill_points.KillInCheckpointWrite`); 1, inside
 the replay append of env step k (the step's data written, its frame half written, `kill_points.KillInReplayAppend`);
 else SIGKILL of the fit's process group at a random time of the reference run (for i % 5 == 2 anywhere, start-up
@@ -57,6 +60,7 @@ class Kill:
     resumed: bool = False
     bit_exact: bool = False
     differs: str = ""
+    max_weight_diff: float = 0.0  # the largest |difference| of a weight from the uninterrupted run's
 
 
 def fit_command(run: Path, config: Path, epochs: int, extra: list[str]) -> list[str]:
@@ -65,19 +69,19 @@ def fit_command(run: Path, config: Path, epochs: int, extra: list[str]) -> list[
             "--trainer.default_root_dir", str(run), *EVALUATION, *extra]
 
 
-def fit_env() -> dict[str, str]:
-    """One thread; `tools/` importable (the kill points)."""
+def fit_env(threads: int = 1) -> dict[str, str]:
+    """`threads` torch threads (default one); `tools/` importable (the kill points)."""
     path = os.pathsep.join(p for p in (str(TOOLS), os.environ.get("PYTHONPATH", "")) if p)
-    return {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": path, "PYTHONUNBUFFERED": "1"}
+    return {**os.environ, "OMP_NUM_THREADS": str(threads), "PYTHONPATH": path, "PYTHONUNBUFFERED": "1"}
 
 
 def run_fit(command: list[str], log: Path, kill_after_s: float | None = None,
-            watch: Path | None = None) -> tuple[int, float, float | None]:
+            watch: Path | None = None, threads: int = 1) -> tuple[int, float, float | None]:
     """Run the fit, its output appended to `log`; SIGKILL its process group after `kill_after_s` if still running.
     Returns (exit status, wall seconds, seconds until `watch` existed or None)."""
     t0, seen = time.monotonic(), None
     with log.open("a") as out:
-        process = subprocess.Popen(command, cwd=ROOT, env=fit_env(), stdout=out, stderr=subprocess.STDOUT,
+        process = subprocess.Popen(command, cwd=ROOT, env=fit_env(threads), stdout=out, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, start_new_session=True)
         while process.poll() is None:
             now = time.monotonic() - t0
@@ -157,6 +161,12 @@ def differences(reference: dict[str, Any], state: dict[str, Any]) -> list[str]:
     return out
 
 
+def max_weight_diff(reference: dict[str, Any], state: dict[str, Any]) -> float:
+    """The largest absolute difference between a weight of the two final checkpoints."""
+    return max((float((reference["state_dict"][k].double() - v.double()).abs().max()) for k, v in state["state_dict"].items()
+                if v.is_floating_point() and v.numel()), default=0.0)
+
+
 def earliest_kill_s(index: int, started_s: float) -> float:
     """The earliest time of trial `index`'s timed kill: 0.5 s (start-up included) for i % 5 == 2, else `started_s`."""
     return 0.5 if index % 5 == 2 else started_s
@@ -184,14 +194,14 @@ def kill_points(kills: int, seed: int, epochs: int, steps: int, wall_s: float,
 
 
 def killed_run(run: Path, command: list[str], log: Path, kill_after: float | None, earliest_s: float,
-               rng: np.random.Generator) -> tuple[int, float | None, int]:
+               rng: np.random.Generator, threads: int = 1) -> tuple[int, float | None, int]:
     """Run the fit in a fresh `run` and kill it; a timed kill that finds the run finished (exit 0 or scores.json
     written) is redrawn before the time it had finished by, up to MAX_DRAWS draws. Returns (exit status of the
     last run, its kill time, draws)."""
     draws = 1
     while True:
         shutil.rmtree(run, ignore_errors=True)
-        rc, wall_s, scores_s = run_fit(command, log, kill_after, watch=run / "scores.json")
+        rc, wall_s, scores_s = run_fit(command, log, kill_after, watch=run / "scores.json", threads=threads)
         finished = rc == 0 or (run / "scores.json").is_file()
         if not finished or kill_after is None or draws == MAX_DRAWS:
             return rc, kill_after, draws
@@ -211,7 +221,7 @@ def trial(out: Path, index: int, point: tuple[str, list[str], float | None], arg
     rng = np.random.default_rng([args.seed, index])  # the redraws of a timed kill
     log.unlink(missing_ok=True)  # a soak run again over the same --out starts each trial afresh
     rc, kill_after, draws = killed_run(run, fit_command(run, args.config, args.epochs, extra), log, kill_after,
-                                       earliest_s, rng)
+                                       earliest_s, rng, args.threads)
     kill = Kill(description if draws == 1 else f"at {kill_after:.1f} s (draw {draws})", draws=draws)
     if rc == 0 or (run / "scores.json").is_file():
         kill.landed, kill.differs = "finished before the kill", "the kill did not land inside the run"
@@ -221,21 +231,23 @@ def trial(out: Path, index: int, point: tuple[str, list[str], float | None], arg
     else:
         kill.landed, kill.differs = f"exit {rc} before any kill", f"see {log}"
         return kill
-    rc, _, _ = run_fit(fit_command(run, args.config, args.epochs, ["--ckpt_path", "last"]), log)
+    rc, _, _ = run_fit(fit_command(run, args.config, args.epochs, ["--ckpt_path", "last"]), log, threads=args.threads)
     kill.resumed = rc == 0
     if not kill.resumed:
         kill.differs = f"resume exit {rc}, see {log}"
         return kill
-    diffs = differences(reference, final_state(run))
+    state = final_state(run)
+    diffs = differences(reference, state)
+    kill.max_weight_diff = max_weight_diff(reference, state)
     kill.bit_exact, kill.differs = not diffs, ", ".join(diffs[:4]) + (" ..." if len(diffs) > 4 else "")
     return kill
 
 
 def table(kills: list[Kill]) -> str:
     """The soak's rows as a readable table."""
-    rows = [("#", "kill point", "landed", "resumed", "bit-exact", "what differed")]
-    rows += [(str(i), k.point, k.landed, "yes" if k.resumed else "NO", "yes" if k.bit_exact else "NO", k.differs)
-             for i, k in enumerate(kills)]
+    rows = [("#", "kill point", "landed", "resumed", "bit-exact", "max |weight diff|", "what differed")]
+    rows += [(str(i), k.point, k.landed, "yes" if k.resumed else "NO", "yes" if k.bit_exact else "NO",
+              f"{k.max_weight_diff:.1e}", k.differs) for i, k in enumerate(kills)]
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
     return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows)
 
@@ -248,6 +260,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--config", type=Path, default=TINY, help="the run's config (default: the tiny Catch of the tests)")
     p.add_argument("--epochs", type=int, default=2, help="the run's epochs (default: %(default)s)")
     p.add_argument("--steps", type=int, default=120, help="env steps of the run (default: %(default)s)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch threads of every fit (default: %(default)s; with more, a resume is compared, not bit-exact)")
     p.add_argument("--out", type=Path, default=Path("runs/kill_soak"), help="trial directories (default: %(default)s)")
     p.add_argument("--json", type=Path, help="also write the rows and counts here")
     return p.parse_args(argv)
@@ -262,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     shutil.rmtree(ref, ignore_errors=True)  # a soak run again over the same --out: a fresh reference (not refused)
     (args.out / "reference.log").unlink(missing_ok=True)
     rc, wall_s, started_s = run_fit(fit_command(ref, args.config, args.epochs, []), args.out / "reference.log",
-                                    watch=ref / "config.yaml")
+                                    watch=ref / "config.yaml", threads=args.threads)
     if rc != 0:
         print(f"kill_soak: the reference run failed (exit {rc}), see {args.out / 'reference.log'}", file=sys.stderr)
         return 2
@@ -275,11 +289,13 @@ def main(argv: list[str] | None = None) -> int:
               flush=True)
     exact = sum(k.bit_exact for k in kills)
     print(table(kills))
-    print(f"{exact}/{len(kills)} bit-exact, {sum(k.resumed for k in kills)}/{len(kills)} resumed, "
-          f"{time.monotonic() - t0:.0f} s")
+    largest = max((k.max_weight_diff for k in kills), default=0.0)
+    print(f"{exact}/{len(kills)} bit-exact, {sum(k.resumed for k in kills)}/{len(kills)} resumed, largest weight "
+          f"difference {largest:.1e}, {args.threads} thread(s), {time.monotonic() - t0:.0f} s")
     if args.json:
         args.json.write_text(json.dumps({"kills": [asdict(k) for k in kills], "bit_exact": exact,
-                                         "resumed": sum(k.resumed for k in kills), "reference_s": round(wall_s, 1),
+                                         "resumed": sum(k.resumed for k in kills), "threads": args.threads,
+                                         "max_weight_diff": largest, "reference_s": round(wall_s, 1),
                                          "start_up_s": round(started_s or 0.0, 1)}, indent=1) + "\n")
     return 0 if exact == len(kills) else 1
 

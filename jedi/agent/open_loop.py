@@ -84,7 +84,8 @@ def open_loop_report(world_model: Any, seg: Segments, generator: torch.Generator
     """The open loop on segments `seg` (obs (B, L, 3, H, W) uint8; action, reward, terminated (B, L - 1)).
 
     `latent_error[k]`: the mean squared error of imagined step k + 1 against the encoded real frame, as a fraction
-    of the real states' variance; `real`/`imagined`: `reward_end_scores` on the encoded real and on the imagined
+    of the real states' variance; `state_std`: the real states' standard deviation (the scale D's `sigma_data` and
+    noise levels are set against); `real`/`imagined`: `reward_end_scores` on the encoded real and on the imagined
     states; `true_return`: the mean summed sign of the real rewards over the same steps.
     """
     dynamics = world_model.dynamics
@@ -93,7 +94,7 @@ def open_loop_report(world_model: Any, seg: Segments, generator: torch.Generator
     z_hat = imagine_open_loop(dynamics, z, seg["action"], generator)  # (B, L, *S)
     variance = z[:, n:].var().clamp_min(1e-12)
     error = ((z_hat[:, n:] - z[:, n:]) ** 2).flatten(2).mean(-1).mean(0) / variance  # (L - n,)
-    return {"latent_error": [float(e) for e in error],
+    return {"latent_error": [float(e) for e in error], "state_std": float(variance.sqrt()),
             "real": reward_end_scores(world_model, z, seg, n),
             "imagined": reward_end_scores(world_model, z_hat, seg, n),
             "true_return": float(seg["reward"][:, n:].sign().sum(-1).mean())}
@@ -105,4 +106,5 @@ def flat_logs(report: dict[str, Any], prefix: str = "diagnostics/") -> dict[str,
     for source in ("real", "imagined"):
         logs |= {f"{prefix}{key}_{source}": value for key, value in report[source].items()}
     logs[f"{prefix}true_return"] = report["true_return"]
+    logs[f"{prefix}state_std"] = report["state_std"]
     return {key: value for key, value in logs.items() if value == value}

@@ -78,6 +78,7 @@ def test_oracle_dynamics_has_zero_latent_error_and_copying_the_last_state_has_th
     expected = [float(((z[:, N - 1] - z[:, N + k]) ** 2).mean() / variance) for k in range(6)]
     assert report["latent_error"] == pytest.approx(expected, rel=1e-6)
     assert report["latent_error"][0] > 0
+    assert report["state_std"] == pytest.approx(float(z[:, N:].std()), rel=1e-6)  # of the real states, not the imagined
 
 
 def test_imagine_open_loop_conditions_each_step_on_the_previous_n_states_and_their_actions():
@@ -113,11 +114,12 @@ def test_reward_scores_count_only_non_zero_rewards_and_terminal_steps():
 
 def test_flat_logs_leave_out_measures_without_examples():
     report = {"latent_error": [0.5, 0.25], "real": {"reward_accuracy": math.nan, "predicted_return": 0.0},
-              "imagined": {"reward_accuracy": 1.0, "predicted_return": 0.5}, "true_return": 1.0}
+              "imagined": {"reward_accuracy": 1.0, "predicted_return": 0.5}, "true_return": 1.0, "state_std": 0.3}
     logs = flat_logs(report)
     assert logs == {"diagnostics/latent_error_step1": 0.5, "diagnostics/latent_error_step2": 0.25,
                     "diagnostics/predicted_return_real": 0.0, "diagnostics/reward_accuracy_imagined": 1.0,
-                    "diagnostics/predicted_return_imagined": 0.5, "diagnostics/true_return": 1.0}
+                    "diagnostics/predicted_return_imagined": 0.5, "diagnostics/true_return": 1.0,
+                    "diagnostics/state_std": 0.3}
 
 
 def test_segments_come_from_whole_episodes_that_are_long_enough(tmp_path):
