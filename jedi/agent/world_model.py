@@ -32,6 +32,9 @@ class RewardEndConfig:
     # segment's actions instead of E's latents (no gradient into D): R learns to read the states imagination feeds
     # it, as MuZero trains its reward head on unrolled states; 0: R reads E's latents only (the paper's)
     imagined_fraction: float = 0.0
+    # weight of each example in R's two cross-entropies: its class's frequency in the batch to the power -balance, so
+    # rare rewards and terminations are learnt sooner (0.5: a class 100x rarer weighs 10x more); 0: the paper's mean
+    balance: float = 0.0
 
 
 def dynamics_optim_default() -> OptimConfig:
@@ -64,7 +67,10 @@ class WorldModel(L.LightningModule):
                                          cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
         if not 0.0 <= cfg.imagined_fraction <= 1.0:
             raise ValueError(f"model.reward_end.imagined_fraction is a fraction of the batch, got {cfg.imagined_fraction}")
+        if cfg.balance < 0:
+            raise ValueError(f"model.reward_end.balance is an exponent >= 0, got {cfg.balance}")
         self.imagined_fraction = cfg.imagined_fraction
+        self.balance = cfg.balance
         self.optim = optim or WorldModelOptim()
         # R on its training batches over an epoch (`reward_end_metrics`); torchmetrics states are not checkpointed
         self.reward_recall = MulticlassRecall(3, average="none")
@@ -120,7 +126,7 @@ class WorldModel(L.LightningModule):
             self.reward_recall.update(predicted, target)
             self.reward_f1.update(predicted, target)
             self.end_f1.update(end[mask].argmax(-1), terminated[mask].long())
-        return reward_end_loss(rew, end, reward, terminated, mask)
+        return reward_end_loss(rew, end, reward, terminated, mask, self.balance)
 
     def reward_end_metrics(self) -> dict[str, float]:
         """R's reward recall per class, macro F1 and termination F1 over the batches since the last call; then reset."""

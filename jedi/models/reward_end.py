@@ -71,12 +71,25 @@ def reward_class(reward: torch.Tensor) -> torch.Tensor:
     return reward.sign().long() + 1
 
 
+def balanced_cross_entropy(logits: torch.Tensor, target: torch.Tensor, balance: float = 0.0) -> torch.Tensor:
+    """Cross-entropy of logits (N, K) against classes (N,), each example weighted by its class's frequency in the
+    batch to the power -`balance` (a weighted mean); 0: the plain mean (the paper's), 1: every class present counts
+    as much as any other."""
+    ce = nn.functional.cross_entropy(logits, target, reduction="none")  # (N,)
+    if balance == 0.0 or target.numel() == 0:
+        return ce.mean()
+    counts = torch.bincount(target, minlength=logits.shape[-1]).float()  # (K,)
+    weight = (counts / target.numel()).clamp(min=1e-12).pow(-balance)[target]  # (N,)
+    return (weight * ce).sum() / weight.sum()
+
+
 def reward_end_loss(
-    reward_logits: torch.Tensor, end_logits: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor, mask: torch.Tensor
+    reward_logits: torch.Tensor, end_logits: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor, mask: torch.Tensor,
+    balance: float = 0.0,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """(loss, logs): cross-entropy of the reward class and of termination over the masked steps; logits (B, T, K)."""
-    ce = nn.functional.cross_entropy
-    loss_reward = ce(reward_logits[mask], reward_class(reward[mask]))
-    loss_end = ce(end_logits[mask], terminated[mask].long())
+    """(loss, logs): cross-entropy of the reward class and of termination over the masked steps; logits (B, T, K).
+    `balance` > 0 weights the rare classes (non-zero rewards, terminations) up: `balanced_cross_entropy`."""
+    loss_reward = balanced_cross_entropy(reward_logits[mask], reward_class(reward[mask]), balance)
+    loss_end = balanced_cross_entropy(end_logits[mask], terminated[mask].long(), balance)
     loss = loss_reward + loss_end
     return loss, {"loss_reward": loss_reward.item(), "loss_end": loss_end.item(), "loss": loss.item()}

@@ -57,3 +57,18 @@ def test_the_action_conditions_the_prediction():
         torch.nn.init.normal_(p, 0, 0.3)
     z = torch.randn(1, 1, 4, 8, 8)
     assert not torch.allclose(r(z, torch.tensor([[0]]))[0], r(z, torch.tensor([[3]]))[0])
+
+
+def test_balanced_cross_entropy_weights_each_example_by_its_class_frequency_to_the_power_minus_balance():
+    from jedi.models.reward_end import balanced_cross_entropy
+
+    logits = torch.tensor([[0.0, 5.0, 0.0]] * 4)  # every example predicted as class 1
+    target = torch.tensor([1, 1, 1, 2])  # frequencies 3/4 and 1/4
+    ce = torch.nn.functional.cross_entropy(logits, target, reduction="none")  # (4,)
+    assert balanced_cross_entropy(logits, target, 0.0) == pytest.approx(float(ce.mean()))
+    # balance 1: the weights are 4/3 and 4, so both classes count alike: the mean of the two classes' losses
+    assert balanced_cross_entropy(logits, target, 1.0) == pytest.approx(float((ce[0] + ce[3]) / 2))
+    w = torch.tensor([0.75, 0.75, 0.75, 0.25]) ** -0.5  # balance 0.5: the rare class weighs sqrt(3) x more
+    assert balanced_cross_entropy(logits, target, 0.5) == pytest.approx(float((w * ce).sum() / w.sum()))
+    one_class = torch.tensor([1, 1, 1, 1])  # no rare class in the batch: the plain mean whatever the balance
+    assert balanced_cross_entropy(logits, one_class, 1.0) == pytest.approx(float(ce[:3].mean()))
