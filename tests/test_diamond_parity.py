@@ -78,8 +78,10 @@ def test_jedi_evaluate_scores_a_diamond_agent(tmp_path):
     args = ["--config", str(DEBUG), "--config", str(PIXEL), "--config", str(DATA / "diamond_agent.yaml"),
             "--ckpt_path", str(DATA / "diamond_agent.pt"), "--trainer.default_root_dir", str(run), "--episodes", "2"]
     assert main(["evaluate", *args]) == 0
-    scores = json.loads((run / "scores.json").read_text())
+    scores = json.loads((run / "scores_diamond_agent.json").read_text())  # named after the checkpoint
     assert scores["method"] == "DIAMOND" and scores["game"] == "Breakout" and len(scores["episode_returns"]) == 2
+    assert main(["evaluate", *args, "--output", str(run / "scores.json")]) == 0  # the README's command for report
+    assert json.loads((run / "scores.json").read_text())["episode_returns"] == scores["episode_returns"]
 
 
 def test_a_diamond_agent_without_the_pixel_plugin_is_refused_in_one_line(tmp_path, capsys):

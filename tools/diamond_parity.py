@@ -54,6 +54,12 @@ TOLERANCE = 1e-5  # float32
 QUANTIZED = ("pixel/sample", "pixel/sample_churn")
 QUANTIZED_TOLERANCE = 0.05
 QUANTIZED_SHARE = 1e-3  # at most this share of the elements may differ by more than TOLERANCE
+# The pixel baseline's imagination feeds those quantized frames back, so a flipped pixel moves its continuous
+# quantities (values, lambda-returns, loss, gradients, after an Adam step too) by ~1e-4 of their scale on some
+# CPUs: they are held to DOWNSTREAM_TOLERANCE times their scale; its actions, rewards and ends must match exactly.
+DOWNSTREAM = "pixel/imagination"
+DOWNSTREAM_DISCRETE = ("/actions", "/reward", "/end", "/trunc")
+DOWNSTREAM_TOLERANCE = 1e-2
 
 
 def total_variation(p: dict[str, float], q: dict[str, float]) -> float:
@@ -241,15 +247,25 @@ def verdicts(diffs: dict[str, float], ours: dict[str, Any], theirs: dict[str, An
         if key in QUANTIZED:
             share = float(((ours[key] - theirs[key]).abs() > TOLERANCE).float().mean())
             ok[key] = diff <= QUANTIZED_TOLERANCE and share <= QUANTIZED_SHARE
+        elif key.startswith(DOWNSTREAM) and not key.endswith(DOWNSTREAM_DISCRETE):
+            ok[key] = diff <= DOWNSTREAM_TOLERANCE * scale(theirs[key])
         else:
             ok[key] = diff <= TOLERANCE
     return ok
+
+
+def scale(value: Any) -> float:
+    """A quantity's scale: its largest magnitude (over every gradient of a dict), at least 1."""
+    tensors = value.values() if isinstance(value, dict) else [value]
+    return max([1.0] + [float(t.float().abs().max()) for t in tensors])
 
 
 def tolerance_of(key: str) -> str:
     """What a quantity's value is held to, in words."""
     if key in QUANTIZED:
         return f"<= {QUANTIZED_TOLERANCE:g} on <= {QUANTIZED_SHARE:g} of the pixels, else <= {TOLERANCE:g}"
+    if key.startswith(DOWNSTREAM) and not key.endswith(DOWNSTREAM_DISCRETE):
+        return f"<= {DOWNSTREAM_TOLERANCE:g} x max(1, its largest magnitude)"
     if key.endswith("total_variation"):
         return f"<= {SEGMENT_TOLERANCE:g}"
     if key.startswith(("configs/", "segments/")) or key.endswith(("parameter_shapes", "weight_decay_group")):

@@ -46,7 +46,7 @@ def network_flops(agent: Any, frame_shape: tuple[int, int, int]) -> dict[str, fl
             hook.remove()
     return {"encode": counted(lambda: wm.encode(frame)), "step": step, "calls": max(calls[0], 1),
             "denoise": step / max(calls[0], 1),
-            "reward_end": counted(lambda: wm.reward_end(states[:, -1:], actions[:, -1:])),
+            "reward_end": counted(lambda: wm.reward_end(states[:, -1:], actions[:, -1:], states[:, -1:])),
             "actor_critic": counted(lambda: net(states[:, -1], net.initial_state(1, device)))}
 
 
