@@ -74,6 +74,11 @@ SKIPS: list[tuple[str, str]] = [
                        "against DIAMOND's recorded outputs"),
     (r"--interactive", "opens a pygame window; tests/dream/test_dream.py plays it headless"),
     (r"tools/gpu_check\.sh", "needs an NVIDIA GPU (CUDA)"),
+    (r"^python tools/reference_policies\.py", "100 + 100 test episodes and a 20-episode screen of every action per game: "
+                                             "about an hour on one core; tests/test_clearly_learned.py runs it at 1 "
+                                             "episode each"),
+    (r"^python tools/dreamerv3_anchor\.py", "reads danijar/dreamerv3's published score file (network); "
+                                           "tests/test_dreamerv3_anchor.py runs it on a file of the same format"),
     (r"^python tools/bench\.py", "a benchmark at the paper's sizes (batch 32; torch.compile of every network): "
                                  "well over 10 minutes on 2 CPU cores, for timings only an idle machine gives"),
 ]
