@@ -36,7 +36,8 @@ def test_a_runs_row_has_its_mean_interval_hns_verdict_and_wall_time(tmp_path):
     normal = 2 * 1.96 * 600 * np.sqrt(0.2 * 0.8 / 100)  # the normal interval's width: +-1.96 standard errors
     assert low < 120.0 < high and abs((high - low) / normal - 1) < 0.15
     assert (row["at_threshold"], row["clearly_learned"], row["wall_s"]) == (20, True, 3600.0)
-    assert "| JEDI | RoadRunner | 2 | 12,900 | 120.0 [" in cl.table([row]) and "| 20 / 100 (>= 500) | yes | 60 min |" in cl.table([row])
+    line = cl.table([row]).splitlines()[-1]
+    assert line.startswith("| JEDI | RoadRunner | 2 | 12,900 | 120.0 [") and line.endswith("| 20 / 100 (>= 500) | yes | 60 min |")
 
 
 def test_the_best_constant_action_is_the_best_screen_measured_again_on_fresh_episodes(capsys):

@@ -64,17 +64,22 @@ def find_scores(roots: Sequence[Path]) -> list[dict[str, Any]]:
     return [json.loads(p.read_text()) for p in paths]
 
 
+def mean_cell(row: dict[str, Any]) -> str:
+    """A row's mean return and its 95% interval, as a table cell."""
+    low, high = row["mean_ci"]
+    return f"{row['mean_return']:.1f} [{low:.1f}, {high:.1f}]"
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     """The rows as a Markdown table."""
     lines = ["| method | game | seed | env steps | mean return [95% CI] | HNS | episodes >= threshold | clearly learned | wall |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        low, high = r["mean_ci"]
         wall = f"{r['wall_s'] / 60:.0f} min" if "wall_s" in r else "-"
         verdict = ("yes" if r["clearly_learned"] else "no") if "clearly_learned" in r else "-"
         at = f"{r['at_threshold']} / {r['episodes']} (>= {r['threshold']:g})" if "threshold" in r else "-"
-        lines.append(f"| {r['method']} | {r['game']} | {r['seed']} | {r['env_steps']:,} | {r['mean_return']:.1f} "
-                     f"[{low:.1f}, {high:.1f}] | {r['hns']:.3f} | {at} | {verdict} | {wall} |")
+        lines.append(f"| {r['method']} | {r['game']} | {r['seed']} | {r['env_steps']:,} | {mean_cell(r)} "
+                     f"| {r['hns']:.3f} | {at} | {verdict} | {wall} |")
     return "\n".join(lines)
 
 

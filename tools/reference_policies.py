@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from clearly_learned import THRESHOLDS, episodes_at_threshold, mean_ci
+from clearly_learned import THRESHOLDS, episodes_at_threshold, mean_cell, mean_ci
 
 from jedi.envs import make_env
 from jedi.envs.episodes import evaluate
@@ -70,10 +70,8 @@ def table(results: dict[str, dict[str, Any]]) -> str:
     lines = ["| game | policy | episodes | mean return [95% CI] | episodes >= threshold |", "|---|---|---|---|---|"]
     for result in results.values():
         for row in (result["random"], result["best_constant"]):
-            low, high = row["mean_ci"]
             at = f"{row['at_threshold']} (>= {row['threshold']:g})" if "threshold" in row else "-"
-            lines.append(f"| {row['game']} | {row['policy']} | {row['episodes']} | {row['mean_return']:.1f} "
-                         f"[{low:.1f}, {high:.1f}] | {at} |")
+            lines.append(f"| {row['game']} | {row['policy']} | {row['episodes']} | {mean_cell(row)} | {at} |")
     return "\n".join(lines)
 
 

@@ -247,22 +247,16 @@ def test_bad_input_is_one_line_exit_2_and_starts_nothing(args, message, tmp_path
     assert not (tmp_path / "out").exists()
 
 
-def test_the_ray_launcher_without_ray_is_a_one_line_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` fails as if it were not installed
-    assert main(["--launcher", "ray", "--variants", "jedi", "--games", "Breakout", "--seeds", "1", *GRID,
+@pytest.mark.parametrize(("launcher", "module", "hint"), [
+    ("ray", "ray", 'needs Ray: pip install "jedi-mbrl[ray]"'),
+    ("slurm", "submitit", 'needs submitit: pip install "jedi-mbrl[slurm]" (or pip install submitit)'),
+])
+def test_a_launcher_without_its_extra_is_a_one_line_error(launcher, module, hint, tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, module, None)  # `import MODULE` fails as if it were not installed
+    assert main(["--launcher", launcher, "--variants", "jedi", "--games", "Breakout", "--seeds", "1", *GRID,
                  "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("jedi ablate: error: ") and 'needs Ray: pip install "jedi-mbrl[ray]"' in err and err.count("\n") == 1
-    assert not (tmp_path / "out").exists()
-
-
-def test_the_slurm_launcher_without_submitit_is_a_one_line_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "submitit", None)  # `import submitit` fails as if it were not installed
-    assert main(["--launcher", "slurm", "--variants", "jedi", "--games", "Breakout", "--seeds", "1", *GRID,
-                 "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err == ('jedi ablate: error: --launcher slurm needs submitit: pip install "jedi-mbrl[slurm]" '
-                   "(or pip install submitit)\n")
+    assert err.startswith("jedi ablate: error: ") and hint in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
 
 
