@@ -344,8 +344,10 @@ def ratios(results: dict[str, dict[str, Any]]) -> dict[str, float]:
         base, flags = parse_variant(name)
         if flags and base in results:  # a flagged variant against its plain one
             out |= speedups(results[base], results[name], f"{name}:")
-    if {"jedi", "pixel_diffusion"} <= results.keys():
-        jedi, pixel = results["jedi"], results["pixel_diffusion"]
+    # JEDI as run: the plain variant, else the first flagged one (e.g. jedi+channels_last alone)
+    jedi_name = "jedi" if "jedi" in results else next((n for n in results if parse_variant(n)[0] == "jedi"), None)
+    if jedi_name is not None and "pixel_diffusion" in results:
+        jedi, pixel = results[jedi_name], results["pixel_diffusion"]
         out |= speedups(pixel, jedi)
         world_model = ("wm_update_s", "reward_update_s")
         if all(k in jedi and k in pixel for k in world_model):
