@@ -55,7 +55,7 @@ QUANTIZED = ("pixel/sample", "pixel/sample_churn")
 QUANTIZED_TOLERANCE = 0.05
 QUANTIZED_SHARE = 1e-3  # at most this share of the elements may differ by more than TOLERANCE
 # The pixel baseline's imagination feeds those quantized frames back, so a flipped pixel moves its continuous
-# quantities (values, lambda-returns, loss, gradients, after an Adam step too) by ~1e-4 of their scale on some
+# quantities (values, lambda-returns, loss, gradients, after an Adam step too) by up to ~1e-3 of their scale on some
 # CPUs: they are held to DOWNSTREAM_TOLERANCE times their scale; its actions, rewards and ends must match exactly.
 DOWNSTREAM = "pixel/imagination"
 DOWNSTREAM_DISCRETE = ("/actions", "/reward", "/end", "/trunc")
@@ -247,11 +247,16 @@ def verdicts(diffs: dict[str, float], ours: dict[str, Any], theirs: dict[str, An
         if key in QUANTIZED:
             share = float(((ours[key] - theirs[key]).abs() > TOLERANCE).float().mean())
             ok[key] = diff <= QUANTIZED_TOLERANCE and share <= QUANTIZED_SHARE
-        elif key.startswith(DOWNSTREAM) and not key.endswith(DOWNSTREAM_DISCRETE):
+        elif downstream(key):
             ok[key] = diff <= DOWNSTREAM_TOLERANCE * scale(theirs[key])
         else:
             ok[key] = diff <= TOLERANCE
     return ok
+
+
+def downstream(key: str) -> bool:
+    """Whether a quantity is a continuous one of the pixel baseline's imagination (held to its scale)."""
+    return key.startswith(DOWNSTREAM) and not key.endswith(DOWNSTREAM_DISCRETE)
 
 
 def scale(value: Any) -> float:
@@ -264,7 +269,7 @@ def tolerance_of(key: str) -> str:
     """What a quantity's value is held to, in words."""
     if key in QUANTIZED:
         return f"<= {QUANTIZED_TOLERANCE:g} on <= {QUANTIZED_SHARE:g} of the pixels, else <= {TOLERANCE:g}"
-    if key.startswith(DOWNSTREAM) and not key.endswith(DOWNSTREAM_DISCRETE):
+    if downstream(key):
         return f"<= {DOWNSTREAM_TOLERANCE:g} x max(1, its largest magnitude)"
     if key.endswith("total_variation"):
         return f"<= {SEGMENT_TOLERANCE:g}"

@@ -2,7 +2,7 @@
 
     python tools/doc_commands.py --list                 # each command, where it is, and run or skipped (and why)
     python tools/doc_commands.py --run                  # run them all, each in a fresh scratch directory
-    python tools/doc_commands.py --run --match 'jedi dream' --keep /tmp/doc-commands   # some, keeping the scratch
+    python tools/doc_commands.py --run --match 'jedi dream' --keep runs/doc-commands   # some, keeping the scratch
     python tools/doc_commands.py --run --jobs 2 --json results.json   # 2 at a time (fits first), results as JSON
 
 The commands are the lines of the docs' fenced ```bash blocks (continuation lines joined at `\\`, trailing
