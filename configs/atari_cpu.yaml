@@ -20,7 +20,7 @@ model:
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {encoder_channels: [16, 16, 16, 16], channels: [64], cond_dim: 128,
-                sampling_steps: 2, sigma_min: 0.283}  # 2 calls of D per imagined step, as configs/catch.yaml
+                diffusion: {sampling_steps: 2, sigma_min: 0.283}}  # 2 calls of D per imagined step, as configs/catch.yaml
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128,
                balance: 0.5}      # the rare reward classes weighted up (the paper: 0, the plain mean)
   world_model_optim:

@@ -22,8 +22,8 @@ model:
     init_args: {frame_size: 32, encoder_channels: [16, 16, 16, 16], encoder_downsample: [true, true, false, false],
                 channels: [32], cond_dim: 128,  # D: the paper's one-level UNet at 32 channels
                 # the paper's 3-step sigma levels 5 -> 0.283 -> 0.002 -> 0 without the call at sigma 0.002: 2 calls
-                # of D per step, not 3 (tools/open_loop.py compares the two on a run; docs/catch.md)
-                sampling_steps: 2, sigma_min: 0.283}
+                # of D per step, not 3 (tools/analysis/open_loop.py compares the two on a run; docs/catch.md)
+                diffusion: {sampling_steps: 2, sigma_min: 0.283}}
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128}
   world_model_optim:
     dynamics: {lr: 3.0e-4, warmup_steps: 100, max_grad_norm: 1.0}

@@ -29,20 +29,21 @@ model:
       depths: [1]
       attention: [false]          # self-attention only in the UNet's two middle blocks
       cond_dim: 256
-      sigma_data: 1.0
-      p_mean: -0.4
-      p_std: 1.2
-      sigma_min_train: 0.002
-      sigma_max_train: 20.0
-      offset_noise: 0.3
-      sampling_steps: 3           # Euler, Karras schedule
-      sampling_order: 1
-      sigma_min: 0.002
-      sigma_max: 5.0
-      rho: 7.0
-      s_churn: 0.0                # 1 for the stochastic runs
-      sampler_form: diamond       # DIAMOND's sampler (N(0, 1) start, churn calls D at sigma); `edm`: the textbook
-      random_switch: 0.5
+      diffusion:                  # EDM's training and sampling settings (jedi.models.dynamics.DiffusionConfig)
+        sigma_data: 1.0
+        p_mean: -0.4
+        p_std: 1.2
+        sigma_min_train: 0.002
+        sigma_max_train: 20.0
+        offset_noise: 0.3
+        sampling_steps: 3         # Euler, Karras schedule
+        sampling_order: 1
+        sigma_min: 0.002
+        sigma_max: 5.0
+        rho: 7.0
+        s_churn: 0.0              # 1 for the stochastic runs
+        sampler_form: diamond     # DIAMOND's sampler (N(0, 1) start, churn calls D at sigma); `edm`: the textbook
+        random_switch: 0.5
       encoder_lr_scale: 0.3
   reward_end: {channels: 32, depths: [2, 2, 2, 2], cond_dim: 128, lstm_dim: 512, pair: false, attention: true}
   world_model_optim:

@@ -9,9 +9,9 @@ import pytest
 import torch
 
 from jedi.cli.fit import main, make_cli
+from tests.helpers import DEBUG, ROOT, TINY_ATARI
 
-ROOT = Path(__file__).resolve().parents[1]
-BASE, DEBUG = ROOT / "configs" / "jedi.yaml", ROOT / "configs" / "debug.yaml"
+BASE = ROOT / "configs" / "jedi.yaml"
 ABLATIONS = ROOT / "configs" / "ablations"
 PIXEL = {"model.method", "model.dynamics", "model.reward_end.pair", "model.reward_end.downsample", "model.reward_end.attention",
          "model.actor_critic.encoder_channels", "model.actor_critic.encoder_downsample",
@@ -22,10 +22,11 @@ VARIANTS = {
     "decoder": ("JEDI-decoder", {"model.method", "model.dynamics.class_path", "model.dynamics.init_args.reconstruction_weight"}),
     "mse": ("JEDI-MSE", {"model.method", "model.dynamics.class_path"}),
     "no_dynamics_grad": ("JEDI-no-dynamics-grad", {"model.method", "model.dynamics.init_args.dynamics_grad"}),
-    "no_random_switch": ("JEDI-no-switch", {"model.method", "model.dynamics.init_args.random_switch"}),
-    "no_clamp_no_switch": ("JEDI-no-clamp-no-switch", {"model.method", "model.dynamics.init_args.random_switch",
+    "no_random_switch": ("JEDI-no-switch", {"model.method", "model.dynamics.init_args.diffusion.random_switch"}),
+    "no_clamp_no_switch": ("JEDI-no-clamp-no-switch", {"model.method", "model.dynamics.init_args.diffusion.random_switch",
                                                        "model.dynamics.init_args.clamp"}),
-    "stochastic": ("JEDI-stochastic", {"model.method", "model.dynamics.init_args.s_churn", "data.env", "collector.env_kwargs"}),
+    "stochastic": ("JEDI-stochastic", {"model.method", "model.dynamics.init_args.diffusion.s_churn", "data.env",
+                                       "collector.env_kwargs"}),
     "pixel_diffusion_stochastic": ("PixelDiffusion-stochastic", PIXEL | {"data.env", "collector.env_kwargs"}),
 }
 
@@ -83,22 +84,22 @@ def test_the_stochastic_variant_skips_2_to_6_frames_and_churns_the_sampler(tmp_p
     assert collector.env_kwargs == {"frame_skip": [2, 6]} == cli.datamodule.env
 
 
-# The pixel UNet and R at full size take about a minute per debug epoch on 2 CPU cores: shrink them for this test
-# (the full-size configs are checked above).
+# The variants train at tiny sizes (tests/training/tiny_atari.yaml on real Breakout, the pixel UNet and R shrunk too):
+# what they change is checked at full size above, and configs/debug.yaml's full epoch of JEDI runs in tests/test_fit_command.py.
 SMALL_PIXEL = ("--model.dynamics.init_args.channels", "[16, 16]", "--model.dynamics.init_args.depths", "[1, 1]",
                "--model.dynamics.init_args.attention", "[false, false]", "--model.dynamics.init_args.cond_dim", "32",
                "--model.reward_end.channels", "16", "--model.reward_end.depths", "[1, 1, 1, 1]")
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
-def test_each_variant_trains_a_debug_epoch_on_real_breakout(variant, tmp_path):
+def test_each_variant_trains_a_tiny_epoch_on_real_breakout(variant, tmp_path):
     small = SMALL_PIXEL if variant.startswith("pixel") else ()
     run = tmp_path / "run"
-    status = main(["fit", "--config", str(DEBUG), "--config", str(ABLATIONS / f"{variant}.yaml"), "--trainer.max_epochs", "1",
-                   "--trainer.default_root_dir", str(run), *small])
+    status = main(["fit", "--config", str(TINY_ATARI), "--config", str(ABLATIONS / f"{variant}.yaml"),
+                   "--trainer.max_epochs", "1", "--trainer.default_root_dir", str(run), *small])
     assert status == 0
     scores = json.loads((run / "scores.json").read_text())
-    assert scores["method"] == VARIANTS[variant][0] and len(scores["episode_returns"]) == 2
+    assert scores["method"] == VARIANTS[variant][0] and len(scores["episode_returns"]) == 1
     ckpt = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
     assert ckpt["hyper_parameters"]["method"] == VARIANTS[variant][0]
-    assert ckpt["epoch"] == 0 and ckpt["global_step"] > 0

@@ -11,7 +11,7 @@ import torch
 from jedi.agent.actor_critic import ActorCriticConfig
 from jedi.agent.agent import Agent
 from jedi.agent.world_model import RewardEndConfig
-from jedi.models.dynamics import LatentDiffusionDecoder, PixelDiffusion
+from jedi.models.dynamics import DiffusionConfig, LatentDiffusionDecoder, PixelDiffusion
 from tests.models.tiny import FRAME, tiny_dynamics
 
 
@@ -22,7 +22,7 @@ def save(agent: Agent, path) -> None:
 
 
 AGENTS = {
-    "latent": lambda: Agent(3, tiny_dynamics(3, sampling_steps=2, sigma_min=0.283),
+    "latent": lambda: Agent(3, tiny_dynamics(3, diffusion=DiffusionConfig(sampling_steps=2, sigma_min=0.283)),
                             reward_end=RewardEndConfig(channels=8, depths=(1,), cond_dim=8, lstm_dim=16),
                             actor_critic=ActorCriticConfig(lstm_dim=16, horizon=5), method="mine"),
     "pixel": lambda: Agent(3, PixelDiffusion(3, channels=(8, 8), depths=(1, 1), attention=(False, False), cond_dim=8),
@@ -54,5 +54,5 @@ def test_a_plugin_records_its_arguments_by_name_with_the_defaults():
     init_args = d.config()["init_args"]
     assert d.config()["class_path"] == "jedi.models.dynamics.latent_decoder.LatentDiffusionDecoder"
     assert init_args["num_actions"] == 5 and init_args["reconstruction_weight"] == 0.5
-    assert init_args["channels"] == (16,) and init_args["sampling_steps"] == 3  # a default, recorded
+    assert init_args["channels"] == (16,) and init_args["diffusion"]["sampling_steps"] == 3  # a default, recorded
     assert copy.deepcopy(d).config() == d.config()  # copies keep the arguments

@@ -2,7 +2,7 @@
 user runs it, on one game and seed (JEDI_ATARI_GAME, JEDI_ATARI_SEED; default KungFuMaster, seed 1).
 
 The rule is docs/atari_cpu.md's: a game is clearly learned when at least 15 of the 100 final test episodes reach its
-threshold (tools/clearly_learned.py), which near-random policies reach in under 5% of episodes.
+threshold (jedi/scoring/learned.py), which near-random policies reach in under 5% of episodes.
 """
 
 from __future__ import annotations
@@ -16,10 +16,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
+from jedi.scoring.learned import MIN_EPISODES, THRESHOLDS, episodes_at_threshold
 
-from clearly_learned import MIN_EPISODES, THRESHOLDS, episodes_at_threshold  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 CONFIG = ROOT / "configs" / "atari_cpu.yaml"
 GAME = os.environ.get("JEDI_ATARI_GAME", "KungFuMaster")

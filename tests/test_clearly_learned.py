@@ -1,27 +1,23 @@
-"""tools/clearly_learned.py (the CPU Atari setting's learning rule and its table) and tools/reference_policies.py."""
+"""The CPU Atari setting's learning rule (jedi/scoring/learned.py), its table (tools/analysis/clearly_learned.py) and
+tools/analysis/reference_policies.py."""
 
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-
-import clearly_learned as cl  # noqa: E402
-import reference_policies as rp  # noqa: E402
-
-from jedi.scoring.hns import hns  # noqa: E402
+from jedi.scoring import learned
+from jedi.scoring.hns import hns
+from tools.analysis import clearly_learned as cl
+from tools.analysis import reference_policies as rp
 
 
 def test_a_game_is_clearly_learned_from_15_episodes_at_its_threshold():
     returns = [1200.0] * 15 + [1199.0] * 85  # the threshold itself counts; 1 below does not
-    assert cl.episodes_at_threshold("KungFuMaster", returns) == 15 and cl.clearly_learned("KungFuMaster", returns)
-    assert not cl.clearly_learned("KungFuMaster", [1200.0] * 14 + [0.0] * 86)
-    assert cl.episodes_at_threshold("Boxing", [12, 11.9, -12, 100]) == 2
+    assert learned.episodes_at_threshold("KungFuMaster", returns) == 15 and learned.clearly_learned("KungFuMaster", returns)
+    assert not learned.clearly_learned("KungFuMaster", [1200.0] * 14 + [0.0] * 86)
+    assert learned.episodes_at_threshold("Boxing", [12, 11.9, -12, 100]) == 2
 
 
 def test_a_runs_row_has_its_mean_interval_hns_verdict_and_wall_time(tmp_path):

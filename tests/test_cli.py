@@ -16,14 +16,12 @@ from pathlib import Path
 import pytest
 import yaml
 
-from jedi.cli.fit import main, make_cli
+from jedi.cli.fit import make_cli
 from jedi.cli.parse_errors import error_line
 from jedi.cli.print_config import split_print_config
 from jedi.cli.quiet import LITLOGGER_TIP, quiet_lightning
 from jedi.cli.run_config import portable, resolve_run_config
-
-ROOT = Path(__file__).resolve().parents[1]
-DEBUG = ROOT / "configs" / "debug.yaml"
+from tests.helpers import DEBUG, ROOT
 
 
 @contextmanager
@@ -41,16 +39,6 @@ def lightning_log() -> Iterator[list[str]]:
         rank_zero_module.log.removeHandler(handler)
 
 
-def run_jedi(capsys, *args: str) -> tuple[int, str, str]:
-    """(exit status, stdout, stderr) of `jedi ARGS` run in this process."""
-    try:
-        status = main(list(args))
-    except SystemExit as e:  # --help and --print_config exit through the parser
-        status = e.code
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
 @pytest.mark.parametrize(("args", "line"), [
     (("--trainer.max_epoch", "10"), "unknown key 'trainer.max_epoch' (did you mean 'trainer.max_epochs'?)"),
     (("--trainer.max_epoch=10",), "unknown key 'trainer.max_epoch' (did you mean 'trainer.max_epochs'?)"),
@@ -61,12 +49,12 @@ def run_jedi(capsys, *args: str) -> tuple[int, str, str]:
     (("--data.game", "Breakot"), "invalid value for 'data.game': unknown game 'Breakot'; did you mean 'Breakout'?"),
     (("--print_config=bogus",), "invalid flag 'bogus' for --print_config"),
 ])
-def test_a_parse_error_is_one_line_and_a_hint_exit_2_and_writes_nothing(args, line, tmp_path, capsys):
+def test_a_parse_error_is_one_line_and_a_hint_exit_2_and_writes_nothing(args, line, tmp_path, jedi_main):
     bad = tmp_path / "bad.yaml"
     bad.write_text("trainer:\n  max_epochz: 3\n")
     run = tmp_path / "run"
     args = tuple(a.replace("{yaml}", str(bad)) for a in args)
-    status, out, err = run_jedi(capsys, "fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run), *args,
+    status, out, err = jedi_main("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run), *args,
                                 "--print_config")
     assert status == 2 and out == ""
     first, hint = err.splitlines()  # exactly two lines
@@ -75,9 +63,9 @@ def test_a_parse_error_is_one_line_and_a_hint_exit_2_and_writes_nothing(args, li
     assert not run.exists()
 
 
-def test_options_are_never_abbreviated(tmp_path, capsys):
+def test_options_are_never_abbreviated(tmp_path, jedi_main):
     """`--episode` would have been taken as `--episodes` (argparse's allow_abbrev)."""
-    status, out, err = run_jedi(capsys, "evaluate", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path),
+    status, out, err = jedi_main("evaluate", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path),
                                 "--episode", "3", "--print_config")
     assert status == 2 and out == ""
     assert err.startswith("jedi evaluate: error: unknown key 'episode' (did you mean 'episodes'?)\n")
@@ -96,10 +84,10 @@ def test_print_config_flags_are_split_off_and_checked():
 
 
 @pytest.fixture()
-def printed(tmp_path, monkeypatch, capsys) -> dict:
+def printed(tmp_path, monkeypatch, jedi_main) -> dict:
     """`jedi fit --print_config` for Pong, seed 7 and no run directory given, run in an empty directory."""
     monkeypatch.chdir(tmp_path)
-    status, out, _ = run_jedi(capsys, "fit", "--config", str(DEBUG), "--data.game", "Pong", "--seed_everything", "7",
+    status, out, _ = jedi_main("fit", "--config", str(DEBUG), "--data.game", "Pong", "--seed_everything", "7",
                               "--trainer.default_root_dir", "null", "--print_config")
     assert status == 0
     return yaml.safe_load(out)
@@ -136,8 +124,8 @@ def test_print_config_is_what_the_run_uses(printed, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_help_describes_the_projects_keys(capsys):
-    status, out, _ = run_jedi(capsys, "fit", "--help")
+def test_help_describes_the_projects_keys(jedi_main):
+    status, out, _ = jedi_main("fit", "--help")
     assert status == 0 and out.startswith("usage: jedi [options] fit")
     text = " ".join(out.split())  # help lines wrap with the terminal's width
     for key, help_text in [

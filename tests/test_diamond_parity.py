@@ -1,24 +1,21 @@
-"""Parity with DIAMOND's code without DIAMOND: our side of tools/diamond_parity.py against the outputs it recorded
+"""Parity with DIAMOND's code without DIAMOND: our side of tools/parity/diamond_parity.py against the outputs it recorded
 from DIAMOND's modules (tests/data/diamond_parity.pt, `--small --record`), and a DIAMOND agent file it saved."""
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 
+from jedi.cli.fit import main, make_cli
+from jedi.models.diamond_state import agent_state_dict
+from tools.parity import _ours as ours
+from tools.parity import diamond_parity as dp
+from tools.parity._inputs import SIZES, agent_frames
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-
-import diamond_parity as dp  # noqa: E402
-import parity_ours as ours  # noqa: E402
-from parity_inputs import SIZES, agent_frames  # noqa: E402
-
-from jedi.cli.fit import main, make_cli  # noqa: E402
-from jedi.models.diamond_state import agent_state_dict  # noqa: E402
 
 DATA = ROOT / "tests" / "data"
 DEBUG, PIXEL = ROOT / "configs" / "debug.yaml", ROOT / "configs" / "ablations" / "pixel_diffusion.yaml"

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import torch
 
-from tests.test_fit_command import ONE_THREAD, jedi
+from tests.helpers import ONE_THREAD, jedi
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "training" / "tiny_catch.yaml"

@@ -1,5 +1,5 @@
 """Every example command of README.md and docs/*.md runs as documented, with the shipped configs at tiny sizes
-(tools/doc_commands.py), or is skipped there for a stated reason.
+(tools/docs/check_commands.py), or is skipped there for a stated reason.
 
 The commands run in subprocesses, each in its own scratch directory, a group at a time (fits, then what reads their
 runs, the reports, the sweeps); the tiny fits that make the run directories later commands read are made once per
@@ -10,19 +10,16 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-import doc_commands as dc  # noqa: E402
+from tools.docs import check_commands as dc
 
 COMMANDS = dc.unique(dc.extract())
 RUN = [t for t in COMMANDS if dc.classify(t) == "run"]
-GROUPS = ("jedi fit", "jedi evaluate", "jedi dream", "python tools/", "jedi report", "jedi ablate")
+GROUPS = ("jedi fit", "jedi evaluate", "jedi dream", "python -m tools.", "jedi report", "jedi ablate")
 JOBS = min(2, len(os.sched_getaffinity(0)))
 
 
@@ -47,17 +44,17 @@ def test_extraction_reads_bash_blocks_only_joins_continuations_and_strips_commen
     (tmp_path / "README.md").write_text("text `jedi fit --inline`\n```bash\njedi fit --config a.yaml \\\n"
                                         "    --seed_everything 2   # a comment\n# a comment line\n\n"
                                         "jedi report --baselines\n```\n```\njedi fit --output-block\n```\n")
-    (tmp_path / "docs" / "x.md").write_text("```python\nimport jedi\n```\n```bash\npython tools/open_loop.py RUN\n```\n")
+    (tmp_path / "docs" / "x.md").write_text("```python\nimport jedi\n```\n```bash\npython -m tools.analysis.open_loop RUN\n```\n")
     assert dc.extract(tmp_path) == [dc.DocCommand("jedi fit --config a.yaml --seed_everything 2", "README.md:3"),
                                     dc.DocCommand("jedi report --baselines", "README.md:7"),
-                                    dc.DocCommand("python tools/open_loop.py RUN", "docs/x.md:5")]
+                                    dc.DocCommand("python -m tools.analysis.open_loop RUN", "docs/x.md:5")]
 
 
 def test_a_command_of_a_kind_no_handler_knows_is_flagged_not_skipped():
     assert dc.classify("jedi frobnicate --all").startswith("unhandled")
     assert dc.classify("make everything").startswith("unhandled")
     assert dc.classify("jedi dream runs/Unknown/run").startswith("unhandled")  # no documented fit writes it
-    assert dc.classify("python tools/open_loop.py RUN").startswith("unhandled")  # a placeholder, not a run
+    assert dc.classify("python -m tools.analysis.open_loop RUN").startswith("unhandled")  # a placeholder, not a run
     assert dc.classify("jedi ablate --launcher ray --address auto --variants jedi").startswith("skip: ")
 
 
@@ -113,9 +110,9 @@ def check_fit(result: dc.Result) -> None:
     words = result.text.split()
     run = dc.run_dir(words[2:])
     scores = json.loads(run_path(result, f"{run}/scores.json").read_text())
-    values = dc.config_values(words[2:])
-    assert (scores["game"], scores["seed"]) == (dc.get_dotted(values, "data.game"), values["seed_everything"])
-    assert scores["method"] == (dc.get_dotted(values, "model.method") or "JEDI")
+    config = dc.resolved(tuple(words[2:]))
+    assert (scores["game"], scores["seed"]) == (config["data"]["game"], config["seed_everything"])
+    assert scores["method"] == (config["model"]["method"] or "JEDI")
     last = torch.load(run_path(result, f"{run}/checkpoints/last.ckpt"), weights_only=True)
     assert last["epoch"] == (9 if scores["game"] == "Catch" else 1)
 

@@ -1,16 +1,11 @@
-"""tools/dreamerv3_anchor.py: DreamerV3's task names and the window of agent steps, counted in frames."""
+"""tools/analysis/dreamerv3_anchor.py: DreamerV3's task names and the window of agent steps, counted in frames."""
 
 from __future__ import annotations
 
 import gzip
 import json
-import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-
-import dreamerv3_anchor as anchor  # noqa: E402
+from tools.analysis import dreamerv3_anchor as anchor
 
 
 def test_task_names_are_dreamerv3s():

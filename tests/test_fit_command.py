@@ -7,9 +7,6 @@ import json
 import os
 import re
 import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 import torch
@@ -17,39 +14,9 @@ import yaml
 
 from jedi.scoring.hns import hns
 from jedi.scoring.io import read_run_dirs
-from tests.test_run_lock import hold_in_subprocess
+from tests.helpers import DEBUG, HELP_LINE, PARSE_ERRORS, ROOT, hold_in_subprocess, jedi, replay_steps
 
-ROOT = Path(__file__).resolve().parents[1]
-DEBUG = ROOT / "configs" / "debug.yaml"
 PROGRESS = re.compile(r"^epoch (\d+)/2 \| env ([\d,]+)/400 \|.* ETA", re.MULTILINE)
-
-
-# Fits compared bit for bit run on one thread: with two, CPU reductions may sum in another order from run to run
-# (weights ~1e-9 apart), and such a test compares what a feature changes, not thread scheduling.
-ONE_THREAD = {"OMP_NUM_THREADS": "1"}
-HELP_LINE = "jedi fit --help lists every key"  # the second line of a command-line or config parse error, and the last
-PARSE_ERRORS = {"did you mean 'Breakout'", "no_such_key"}  # the messages below that are parse errors
-
-
-def jedi(*args: str, check: bool = True, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-    """Run `python -m jedi ARGS` from the repository root (`env`: variables added to this process's)."""
-    done = subprocess.run([sys.executable, "-m", "jedi", *args], cwd=ROOT, capture_output=True, text=True, timeout=600,
-                          env=None if env is None else {**os.environ, **env})
-    if check and done.returncode != 0:
-        raise AssertionError(f"jedi {' '.join(args)} exited {done.returncode}:\n{done.stderr[-3000:]}")
-    return done
-
-
-def replay_steps(run: Path) -> int:
-    """Steps in the replay as the run's last checkpoint records it."""
-    checkpoint = torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)
-    return int(checkpoint["OnlineReplayDataModule"]["replay"]["n_steps"])
-
-
-@pytest.fixture(scope="module")
-def debug_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
-    run = tmp_path_factory.mktemp("debug") / "run"
-    return run, jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run))
 
 
 def test_a_debug_run_leaves_everything_in_its_run_directory(debug_run):
@@ -133,11 +100,11 @@ def test_evaluate_writes_scores_and_gifs_from_the_runs_config(debug_run, tmp_pat
     (("--trainer.strategy", "ddp"), "--trainer.strategy ddp: a run trains on one device"),
     (("--trainer.num_nodes", "2"), "--trainer.num_nodes 2: a run trains on one device"),
 ])
-def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path):
+def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path, jedi_main):
     corrupt = tmp_path / "corrupt.ckpt"
     corrupt.write_bytes(b"not a checkpoint")
     args = tuple(a.replace("{corrupt}", str(corrupt)).replace("{missing}", str(tmp_path / "missing.ckpt")) for a in args)
-    done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), *args, check=False)
+    done = jedi_main("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), *args)
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert lines[0].startswith("jedi fit: error: ") and message in lines[0], lines

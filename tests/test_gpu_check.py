@@ -1,4 +1,4 @@
-"""tools/gpu_check.sh: its CPU dry run (`JEDI_GPU_CHECK_CPU=1`, tiny sizes) writes every output and they parse; without
+"""tools/gpu/check.sh: its CPU dry run (`JEDI_GPU_CHECK_CPU=1`, tiny sizes) writes every output and they parse; without
 CUDA and without the dry run it stops in one line; the summary's runs-per-GPU arithmetic on a hand-written log."""
 
 from __future__ import annotations
@@ -16,12 +16,11 @@ import torch
 from jedi.datamodules.phases import PHASES
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "tools" / "gpu_check.sh"
-sys.path.insert(0, str(ROOT / "tools"))
+SCRIPT = ROOT / "tools" / "gpu" / "check.sh"
 
 
 def gpu_check(out: Path, **env: str) -> subprocess.CompletedProcess:
-    """`bash tools/gpu_check.sh` with OUT=out, this interpreter as PYTHON, one thread, and `env` added (the dry run's
+    """`bash tools/gpu/check.sh` with OUT=out, this interpreter as PYTHON, one thread, and `env` added (the dry run's
     parts have no time limits; the hour here only stops a hung run, far beyond what any CPU needs)."""
     env = {**os.environ, "OUT": str(out), "PYTHON": sys.executable, "OMP_NUM_THREADS": "1", **env}
     return subprocess.run(["bash", str(SCRIPT)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=3600)
@@ -65,7 +64,7 @@ def test_without_cuda_the_check_stops_in_one_line_with_status_2(tmp_path):
 
 
 def test_runs_per_gpu_are_the_gpu_over_the_peak_with_headroom_and_context(tmp_path):
-    from gpu_check_summary import memory
+    from tools.gpu.summary import memory
 
     (tmp_path / "csv").mkdir()
     (tmp_path / "csv" / "metrics.csv").write_text("epoch,step,memory/gpu_peak_mb,time/epoch_s\n0,9,9000.0,\n"

@@ -1,4 +1,4 @@
-"""The 5-kill soak (`tools/kill_soak.py`): every kill resumes bit-identical to the uninterrupted run, and the
+"""The 5-kill soak (`tools/faults/kill_soak.py`): every kill resumes bit-identical to the uninterrupted run, and the
 comparison it relies on sees a one-bit change."""
 
 from __future__ import annotations
@@ -14,11 +14,8 @@ import numpy as np
 import pytest
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-
-import kill_soak  # noqa: E402
-
-from jedi.datamodules.replay import ReplayError  # noqa: E402
+from jedi.datamodules.replay import ReplayError
+from tools.faults import kill_soak
 
 
 @pytest.fixture(scope="module")

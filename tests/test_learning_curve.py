@@ -1,10 +1,6 @@
-"""tools/learning_curve.py: per-epoch values from a run's CSV log, on a log written by hand."""
+"""tools/analysis/learning_curve.py: per-epoch values from a run's CSV log, on a log written by hand."""
 
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-from learning_curve import read_run  # noqa: E402
+from tools.analysis.learning_curve import read_run
 
 LOG = """epoch,step,actor_critic/entropy,env/return,env/steps,time/epoch_s,diagnostics/latent_error_step1
 0,9,1.5,,,,

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 # Core dependencies that jedi/ never imports but needs at run time (tensorboard is imported: jedi dream writes to it).
 RUNTIME_ONLY: set[str] = set()
-TOOL_MODULES = {p.stem for p in (ROOT / "tools").glob("*.py")}  # tests and tools import tools/ by name
+TOOL_MODULES = {"tools"}  # the checkout's tools/ package, which tests and tools import
 DIAMOND_MODULES = {"agent", "data", "envs", "models", "utils"}  # DIAMOND's code, from tools' --diamond-src checkout
 BACKPORTS = {"tomli"}  # tomllib on Python 3.10 (this file), a dev dependency there only
 

@@ -18,8 +18,8 @@ from jedi.agent.imagination import cycling_starts
 from jedi.agent.world_model import RewardEndConfig
 from jedi.datamodules.phases import PHASES
 from jedi.models.dynamics import LatentMSE, PixelDiffusion
+from tests.helpers import ONE_THREAD, jedi
 from tests.models.tiny import FRAME, random_batch, randomize_output_layer, tiny_dynamics
-from tests.test_fit_command import ONE_THREAD, jedi
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "tests" / "training" / "tiny_catch.yaml"

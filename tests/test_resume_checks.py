@@ -1,5 +1,5 @@
 """A checkpoint of another game or dynamics plugin is refused at resume and at evaluation, in one line, and the
-run it came from is left as it was (tests/training/tiny_catch.yaml, one epoch, in subprocesses)."""
+run it came from is left as it was (a copy of the shared tiny Catch run; the commands run in this process)."""
 
 from __future__ import annotations
 
@@ -8,10 +8,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from tests.test_fit_command import ONE_THREAD, jedi
+from tests.helpers import ROOT, TINY_CATCH
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "tests" / "training" / "tiny_catch.yaml"
+TINY = TINY_CATCH
 PIXEL = ROOT / "configs" / "ablations" / "pixel_diffusion.yaml"
 
 
@@ -20,11 +19,10 @@ def snapshot(run: Path) -> dict[str, tuple[int, int]]:
     return {str(p.relative_to(run)): (p.stat().st_size, p.stat().st_mtime_ns) for p in run.rglob("*") if p.is_file()}
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> Path:
-    run = tmp_path_factory.mktemp("tiny") / "run"
-    jedi("fit", "--config", str(TINY), "--trainer.max_epochs", "1", "--trainer.default_root_dir", str(run), env=ONE_THREAD)
-    return run
+@pytest.fixture
+def tiny_run(tiny_catch_run, copy_run) -> Path:
+    """A copy of the shared tiny Catch run."""
+    return copy_run(tiny_catch_run)
 
 
 def test_the_checkpoint_records_its_game(tiny_run):
@@ -37,19 +35,20 @@ def test_the_checkpoint_records_its_game(tiny_run):
     ("fit", ("--config", str(PIXEL)), "a checkpoint of the LatentDiffusion dynamics plugin, the config's is PixelDiffusion"),
     ("evaluate", ("--config", str(PIXEL)), "a checkpoint of the LatentDiffusion dynamics plugin, the config's is PixelDiffusion"),
 ])
-def test_a_checkpoint_of_another_game_or_plugin_is_refused_and_nothing_is_touched(tiny_run, command, args, message):
+def test_a_checkpoint_of_another_game_or_plugin_is_refused_and_nothing_is_touched(tiny_run, command, args, message,
+                                                                                  jedi_main):
     before = snapshot(tiny_run)
     ckpt = tiny_run / "checkpoints" / "last.ckpt"
-    done = jedi(command, "--config", str(TINY), *args, "--trainer.default_root_dir", str(tiny_run),
-                "--ckpt_path", str(ckpt), check=False, env=ONE_THREAD)
+    done = jedi_main(command, "--config", str(TINY), *args, "--trainer.default_root_dir", str(tiny_run),
+                     "--ckpt_path", str(ckpt))
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.startswith(f"jedi {command}: error: {ckpt}: {message}") and done.stderr.count("\n") == 1
     assert snapshot(tiny_run) == before
 
 
-def test_evaluate_by_name_checks_the_plugin_too(tiny_run):
-    done = jedi("evaluate", "--config", str(TINY), "--config", str(PIXEL), "--trainer.default_root_dir", str(tiny_run),
-                "--ckpt_path", "last", "--episodes", "1", check=False, env=ONE_THREAD)
+def test_evaluate_by_name_checks_the_plugin_too(tiny_run, jedi_main):
+    done = jedi_main("evaluate", "--config", str(TINY), "--config", str(PIXEL), "--trainer.default_root_dir", str(tiny_run),
+                     "--ckpt_path", "last", "--episodes", "1")
     assert done.returncode == 2 and "Traceback" not in done.stderr
     last = tiny_run / "checkpoints" / "last.ckpt"
     assert done.stderr.strip().splitlines() == [
@@ -57,10 +56,10 @@ def test_evaluate_by_name_checks_the_plugin_too(tiny_run):
         "(model.dynamics.class_path)"]
 
 
-def test_ckpt_path_last_is_checked_too(tiny_run):
+def test_ckpt_path_last_is_checked_too(tiny_run, jedi_main):
     before = snapshot(tiny_run)
-    done = jedi("fit", "--config", str(TINY), "--data.game", "Breakout", "--trainer.default_root_dir", str(tiny_run),
-                "--ckpt_path", "last", check=False, env=ONE_THREAD)
+    done = jedi_main("fit", "--config", str(TINY), "--data.game", "Breakout", "--trainer.default_root_dir", str(tiny_run),
+                     "--ckpt_path", "last")
     assert done.returncode == 2 and "Traceback" not in done.stderr
     last = tiny_run / "checkpoints" / "last.ckpt"
     assert done.stderr.strip().splitlines() == [f"jedi fit: error: {last}: a checkpoint of Catch, the config trains Breakout"]

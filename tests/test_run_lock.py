@@ -3,24 +3,13 @@
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 import threading
 import time
 
 import pytest
 
 from jedi.run.lock import RunLockedError, holder, lock_run, wait_until_unlocked
-
-HOLD = ("import sys, time; from pathlib import Path; from jedi.run.lock import lock_run; "
-        "h = lock_run(Path(sys.argv[1])); print('locked', flush=True); time.sleep(600)")
-
-
-def hold_in_subprocess(run_dir) -> subprocess.Popen:
-    """A process that locks `run_dir` and sleeps; returns once it holds the lock."""
-    process = subprocess.Popen([sys.executable, "-c", HOLD, str(run_dir)], stdout=subprocess.PIPE, text=True)
-    assert process.stdout.readline().strip() == "locked"
-    return process
+from tests.helpers import hold_in_subprocess
 
 
 def test_a_second_lock_on_a_locked_run_is_refused_naming_the_holder(tmp_path):

@@ -1,12 +1,8 @@
-"""tools/tensor_memory.py: the CPU peak of live tensor bytes, on allocation patterns whose peak is known."""
-
-import sys
-from pathlib import Path
+"""tools/bench/_tensor_memory.py: the CPU peak of live tensor bytes, on allocation patterns whose peak is known."""
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-from tensor_memory import TensorPeak  # noqa: E402
+from tools.bench._tensor_memory import TensorPeak
 
 MB = 2**20
 

@@ -10,8 +10,7 @@ from jsonargparse import Namespace
 
 from jedi.cli.parse_errors import ConfigError
 from jedi.cli.run_config import resolve_run_config
-from tests.test_fit_command import jedi
-from tests.training.test_diagnostics import TINY_CATCH
+from tests.helpers import TINY_CATCH, jedi
 
 
 @pytest.mark.skipif(importlib.util.find_spec("wandb") is None, reason="the wandb extra is not installed")

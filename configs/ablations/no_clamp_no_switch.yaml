@@ -5,4 +5,4 @@ model:
   dynamics:
     init_args:
       clamp: null
-      random_switch: 1.0
+      diffusion: {random_switch: 1.0}

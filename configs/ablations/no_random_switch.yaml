@@ -5,4 +5,4 @@ model:
   method: JEDI-no-switch
   dynamics:
     init_args:
-      random_switch: 1.0
+      diffusion: {random_switch: 1.0}

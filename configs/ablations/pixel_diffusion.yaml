@@ -11,9 +11,10 @@ model:
       depths: [2, 2, 2, 2]
       attention: [false, false, false, false]   # self-attention only in the UNet's two middle blocks
       cond_dim: 256
-      sigma_data: 0.5
-      offset_noise: 0.3
-      random_switch: 1.0          # DIAMOND: the second term always conditions on the first's (quantized) prediction
+      diffusion:
+        sigma_data: 0.5
+        offset_noise: 0.3
+        random_switch: 1.0        # DIAMOND: the second term always conditions on the first's (quantized) prediction
   reward_end: {channels: 32, depths: [2, 2, 2, 2], cond_dim: 128, lstm_dim: 512, pair: true, downsample: true, attention: true}
   world_model_optim:
     dynamics: {warmup_steps: 100}   # DIAMOND's D warm-up (1000 is JEDI's change)

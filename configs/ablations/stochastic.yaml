@@ -6,4 +6,4 @@ model:
   method: JEDI-stochastic
   dynamics:
     init_args:
-      s_churn: 1.0
+      diffusion: {s_churn: 1.0}

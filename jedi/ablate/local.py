@@ -25,7 +25,7 @@ RETRIES = 3  # restarts of a cell whose fit was killed by a signal, as Ray's def
 
 def cell_threads(cpus: float, cells: int = 1) -> int:
     """Torch threads of each of `cells` fits sharing `cpus` cores: the launcher's `OMP_NUM_THREADS` where the user
-    set it, else an equal share, at least one (2 fits of 2 threads on 2 cores ran epochs 10-15x slower)."""
+    set it, else an equal share, at least one: oversubscribed cores slow every fit down (docs/ablate.md)."""
     return omp_threads() or max(1, int(cpus) // max(1, cells))
 
 

@@ -16,7 +16,7 @@ PENDING, RUNNING, DONE, FAILED, SKIPPED = "pending", "running", "done", "failed"
 STYLES = {PENDING: "dim", RUNNING: "cyan", DONE: "green", FAILED: "bold red", SKIPPED: "green dim"}
 EPOCH = re.compile(r"epoch (\d+)/(\d+)")
 ENV = re.compile(r"env ([\d,]+)/([\d,]+)")
-TAIL_BYTES = 16384  # a progress line is ~100 bytes; Lightning's warnings between two of them are rarely longer
+TAIL_BYTES = 16384  # many progress lines' worth, so the last one is found past the warnings Lightning logs between two
 
 
 @dataclass(frozen=True)

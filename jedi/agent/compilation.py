@@ -2,7 +2,7 @@
 
 `nn.Module.compile` compiles a module's call and keeps the module itself (no `_orig_mod` wrapper): a checkpoint
 written with compilation loads without it and the other way round. Compilation happens at a network's first
-call (10-70 s on CPU at the paper's sizes) and again for a new grad mode, input shape or strides.
+call (its cost per network: docs/benchmarks.md) and again for a new grad mode, input shape or strides.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from torch import nn
 
 Component = Literal["denoiser", "encoder", "reward_end", "actor_critic"]
 COMPONENTS: tuple[Component, ...] = ("denoiser", "encoder", "reward_end", "actor_critic")
-# What `compile: true` compiles: the networks torch.compile made 1.3-2.0x faster each on CPU; not the actor-critic's
-# (0.97x, and called with more grad modes and batch sizes than torch recompiles for: docs/benchmarks.md)
+# What `compile: true` compiles: the networks torch.compile speeds up on CPU; not the actor-critic's, which it does
+# not, and which is called with more grad modes and batch sizes than torch recompiles for (docs/benchmarks.md)
 DEFAULT: tuple[Component, ...] = ("denoiser", "encoder", "reward_end")
 
 

@@ -3,7 +3,7 @@
 From each real segment of `num_conditioning + steps` frames, the dynamics model is conditioned on the first
 `num_conditioning` encoded frames and the real actions and imagines the remaining `steps` states open loop (each
 from its own earlier predictions). R then reads the real and the imagined state sequences. Used every epoch by
-`jedi.training.diagnostics.WorldModelDiagnostics` and by `tools/open_loop.py` on a finished run.
+`jedi.training.diagnostics.WorldModelDiagnostics` and by `tools/analysis/open_loop.py` on a finished run.
 """
 
 from __future__ import annotations
@@ -33,17 +33,6 @@ def open_loop_segments(replay: EpisodeReplay, rng: np.random.Generator, count: i
             values.append(episode[name][start:start + length - 1])
     out = {"obs": torch.as_tensor(np.stack(obs)).permute(0, 1, 4, 2, 3)}  # (B, L, C, H, W) uint8
     return out | {name: torch.as_tensor(np.stack(values)) for name, values in fields.items()}  # each (B, L - 1)
-
-
-def imagine_open_loop(dynamics: Any, z: torch.Tensor, action: torch.Tensor,
-                      generator: torch.Generator | None = None) -> torch.Tensor:
-    """z (B, L, *S) with states num_conditioning.. replaced by the dynamics' samples under the real actions (B, >= L - 1)."""
-    n = dynamics.num_conditioning
-    imagined = [z[:, t] for t in range(n)]
-    for t in range(n, z.shape[1]):
-        history = torch.stack(imagined[-n:], dim=1)  # (B, n, *S)
-        imagined.append(dynamics.imagine_step(history, action[:, t - n:t], generator))  # (B, *S)
-    return torch.stack(imagined, dim=1)  # (B, L, *S)
 
 
 def reward_end_predictions(world_model: Any, z: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -91,7 +80,7 @@ def open_loop_report(world_model: Any, seg: Segments, generator: torch.Generator
     dynamics = world_model.dynamics
     n = dynamics.num_conditioning
     z = world_model.encode(seg["obs"])  # (B, L, *S)
-    z_hat = imagine_open_loop(dynamics, z, seg["action"], generator)  # (B, L, *S)
+    z_hat = dynamics.imagine_open_loop(z, seg["action"], generator)  # (B, L, *S)
     variance = z[:, n:].var().clamp_min(1e-12)
     error = ((z_hat[:, n:] - z[:, n:]) ** 2).flatten(2).mean(-1).mean(0) / variance  # (L - n,)
     return {"latent_error": [float(e) for e in error], "state_std": float(variance.sqrt()),

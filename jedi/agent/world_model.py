@@ -9,7 +9,6 @@ import lightning as L
 import torch
 from torchmetrics.classification import BinaryF1Score, MulticlassF1Score, MulticlassRecall
 
-from jedi.agent.open_loop import imagine_open_loop
 from jedi.agent.optim import Optim, OptimConfig, component_optimizer
 from jedi.models.dynamics import Dynamics
 from jedi.models.reward_end import RewardEndModel, reward_class, reward_end_loss
@@ -113,7 +112,7 @@ class WorldModel(L.LightningModule):
         if m == 0 or states.shape[1] <= k:
             return states
         with torch.no_grad():
-            imagined = imagine_open_loop(self.dynamics, states[-m:].detach(), actions[-m:])  # (m, L, *S)
+            imagined = self.dynamics.imagine_open_loop(states[-m:].detach(), actions[-m:])  # (m, L, *S)
         rows = torch.cat([states[-m:, :k], imagined[:, k:]], dim=1)  # (m, L, *S): real context, then imagination
         return torch.cat([states[:-m], rows], dim=0)
 

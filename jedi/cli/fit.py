@@ -33,6 +33,7 @@ from jedi.run.lock import RunLockedError, lock_run
 from jedi.run.resources import cpu_threads, limit_gpu_memory
 from jedi.training.collector import EnvCollector
 from jedi.training.diagnostics import WorldModelDiagnostics
+from jedi.training.estimate import CpuEstimate
 from jedi.training.evaluation import Evaluation
 from jedi.training.progress import Progress
 
@@ -42,6 +43,9 @@ RESUME_HINT = " (the last checkpoint and its replay are intact: make room, then 
 FRESH_HINT = " (no checkpoint was written yet: make room, then start the fit again)"  # a fit refused before its first
 AGAIN_HINT = " (make room, then run it again)"  # jedi evaluate, which writes no checkpoint or replay
 CONFIG_FLAGS = ("--config", "-c")
+OVERWRITE_HELP = ("start a fresh run even where the run directory holds one, deleting its checkpoints, replay, logs and "
+                  "scores first; without it such a fit is refused (resume with --ckpt_path last)")
+SAVED_FIT_KEY_HELP = "a key of a run's saved fit config (config.yaml), accepted and ignored: an evaluation deletes nothing"
 
 
 def set_cpu_threads() -> None:
@@ -102,12 +106,24 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         """fit and evaluate (the test protocol on a checkpoint)."""
         return {"fit": {"model", "train_dataloaders", "val_dataloaders", "datamodule"}, "evaluate": {"model", "datamodule"}}
 
+    def setup_parser(self, add_subcommands: bool, main_kwargs: dict[str, Any], subparser_kwargs: dict[str, Any]) -> None:
+        """LightningCLI's parsers plus the top-level keys no Trainer method takes: `jedi fit`'s `overwrite`, and in
+        `jedi evaluate` the `overwrite` and `weights_only` a run's saved fit config holds, so that it parses there."""
+        super().setup_parser(add_subcommands, main_kwargs, subparser_kwargs)
+        if not add_subcommands:
+            return
+        self._subcommand_parsers["fit"].add_argument("--overwrite", type=bool, default=False, help=OVERWRITE_HELP)
+        evaluate = self._subcommand_parsers["evaluate"]
+        evaluate.add_argument("--overwrite", type=bool, default=False, help=SAVED_FIT_KEY_HELP)
+        evaluate.add_argument("--weights_only", type=bool | None, default=None, help=SAVED_FIT_KEY_HELP)
+
     def add_arguments_to_parser(self, parser: LightningArgumentParser) -> None:
         """The run's callbacks as top-level keys, and the values derived from the game and the seed."""
         parser.add_lightning_class_args(EnvCollector, "collector")
         parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
         parser.add_lightning_class_args(PeriodicCheckpoint, "periodic_checkpoint")
         parser.add_lightning_class_args(Progress, "progress")
+        parser.add_lightning_class_args(CpuEstimate, "cpu_estimate")  # after the bar: its line prints above it
         parser.add_lightning_class_args(WorldModelDiagnostics, "diagnostics")
         parser.add_lightning_class_args(Evaluation, "evaluation")
         parser.add_class_arguments(WandbOptions, "wandb")

@@ -21,7 +21,8 @@ from lightning.pytorch.loggers.csv_logs import ExperimentWriter
 from jedi.cli.parse_errors import error_line
 from jedi.cli.run_config import run_dir
 from jedi.games import resolve_game
-from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
+from jedi.run.checkpoint_info import read_run_info
+from jedi.run.checkpoints import CheckpointError, checkpoint_path
 from jedi.run.compatibility import check_ckpt_exists, check_compatible
 
 
@@ -40,7 +41,7 @@ class CheckpointHparamsErrors:
         file = checkpoint_path(run_dir(cfg), path) if path else None  # `last`: the run's last.ckpt, as Lightning finds it
         if file is not None and file.is_file():
             dynamics = cfg.model.get("dynamics")
-            check_compatible(file, load_checkpoint_file(file), resolve_game(cfg.data.game),
+            check_compatible(file, read_run_info(file), resolve_game(cfg.data.game),
                              dynamics.class_path if dynamics else None)
         try:
             super()._parse_ckpt_path()

@@ -9,6 +9,7 @@ import lightning as L
 
 from jedi.models.diamond_state import agent_state_dict, is_diamond_agent
 from jedi.models.dynamics import PixelDiffusion
+from jedi.run.checkpoint_info import RunInfo
 from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
 from jedi.run.compatibility import check_compatible
 from jedi.training.collector import find_collector
@@ -28,20 +29,12 @@ def model_weights(model: L.LightningModule, checkpoint: dict[str, Any], path: Pa
             raise CheckpointError(f"{path}: not a DIAMOND agent's state dict ({e.args[0]})") from None
     if "state_dict" not in checkpoint:
         raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict) nor a DIAMOND agent")
-    check_compatible(path, checkpoint, game, model.world_model.dynamics.config()["class_path"])
+    check_compatible(path, RunInfo.of(checkpoint), game, model.world_model.dynamics.config()["class_path"])
     return checkpoint["state_dict"]
 
 
-def collected_steps(checkpoint: dict[str, Any]) -> int:
-    """Env steps the run had collected when the checkpoint was written (0 without a collector state)."""
-    for state in checkpoint.get("callbacks", {}).values():
-        if isinstance(state, dict) and "env_steps" in state:
-            return int(state["env_steps"])
-    return 0
-
-
 class JediTrainer(L.Trainer):
-    """A Trainer whose `evaluate` method is the `jedi evaluate` subcommand, and whose `fit` takes `overwrite`."""
+    """A Trainer whose `evaluate` method is the `jedi evaluate` subcommand (`--overwrite` is the CLI parser's key)."""
 
     def fit(
         self,
@@ -51,16 +44,13 @@ class JediTrainer(L.Trainer):
         datamodule: L.LightningDataModule | None = None,
         ckpt_path: str | Path | None = None,
         weights_only: bool | None = None,
-        overwrite: bool = False,
     ) -> None:
         """Lightning's fit; a fresh fit (no `ckpt_path`) in a run directory that holds a run is refused before it starts.
 
         Args:
             ckpt_path: the checkpoint to resume from: `last` (the run's newest), a name in the run's `checkpoints/`
                 (`epoch0010`) or a path; none: a fresh run.
-            weights_only: accepted for Lightning's signature; checkpoints are always loaded with `weights_only=True`.
-            overwrite: start a fresh run even where the run directory holds one, deleting its checkpoints, replay,
-                logs and scores first; without it such a fit is refused (resume with `--ckpt_path last`).
+            weights_only: Lightning's; the run's checkpoint IO loads every checkpoint with `weights_only=True` anyway.
         """
         super().fit(model, train_dataloaders, val_dataloaders, datamodule, ckpt_path, weights_only)
 
@@ -74,8 +64,6 @@ class JediTrainer(L.Trainer):
         record: int = 0,
         seed: int = 0,
         output: str | None = None,
-        weights_only: bool | None = None,
-        overwrite: bool = False,
     ) -> dict[str, Any]:
         """Run `episodes` test episodes (the Atari100k protocol) with the checkpoint's policy; write scores.json and GIFs.
 
@@ -89,9 +77,6 @@ class JediTrainer(L.Trainer):
             seed: episode k is reset with seed `seed + k`; the policy's sampling is seeded with it too.
             output: where to write the score JSON (default `<run>/scores_<checkpoint>.json`, e.g. `scores_last.json`:
                 `<run>/scores.json` stays the run's final score, written by `jedi fit`, unless named here).
-            weights_only: accepted so that a run's saved fit config works here; checkpoints are always loaded
-                with `weights_only=True`.
-            overwrite: accepted so that a run's saved fit config works here; an evaluation deletes nothing.
         """
         run_dir = Path(self.default_root_dir)
         path = checkpoint_path(run_dir, ckpt_path)
@@ -104,7 +89,7 @@ class JediTrainer(L.Trainer):
             raise CheckpointError(f"{path}: its weights do not fit the config's models: {first}") from None
         model.to(self.strategy.root_device).eval()
         collector = find_collector(self)
-        steps = collected_steps(checkpoint) or (collector.env_steps if collector else 0)
+        steps = RunInfo.of(checkpoint).env_steps or (collector.env_steps if collector else 0)
         return run_evaluation(model, game=datamodule.game, env_kwargs=datamodule.env, run_seed=datamodule.seed,
                               env_steps=steps, run_dir=run_dir, episodes=episodes, num_envs=num_envs, record=record,
                               seed=seed, output=Path(output) if output else run_dir / f"scores_{path.stem}.json")

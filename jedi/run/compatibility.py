@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import importlib
 from pathlib import Path
-from typing import Any
 
+from jedi.run.checkpoint_info import RunInfo
 from jedi.run.checkpoints import CheckpointError
 
 LIGHTNING_CKPT_NAMES = ("last", "best", "hpc", "registry")  # `--ckpt_path` values Lightning resolves itself
@@ -20,27 +20,14 @@ def plugin_class(class_path: str) -> object:
         return class_path
 
 
-def checkpoint_game(checkpoint: dict[str, Any]) -> str | None:
-    """The game the checkpoint's run was collected on (None for checkpoints that do not record it)."""
-    return checkpoint.get("OnlineReplayDataModule", {}).get("game")
-
-
-def checkpoint_plugin(checkpoint: dict[str, Any]) -> str | None:
-    """The class path of the checkpoint's dynamics plugin (None without the Agent's hyperparameters)."""
-    dynamics = checkpoint.get("hyper_parameters", {}).get("dynamics")
-    return dynamics.get("class_path") if isinstance(dynamics, dict) else None
-
-
-def check_compatible(path: str | Path, checkpoint: dict[str, Any], game: str, plugin: str | None) -> None:
-    """Raise a one-line CheckpointError naming `path` when the checkpoint is of another game (`game`: its canonical
-    name) or dynamics plugin than the config's (Lightning would otherwise load the checkpoint's model config over
-    the config's own)."""
-    saved_game = checkpoint_game(checkpoint)
-    if saved_game is not None and saved_game != game:
-        raise CheckpointError(f"{path}: a checkpoint of {saved_game}, the config trains {game}")
-    saved_plugin = checkpoint_plugin(checkpoint)
-    if saved_plugin and plugin and plugin_class(saved_plugin) != plugin_class(plugin):
-        raise CheckpointError(f"{path}: a checkpoint of the {saved_plugin.rpartition('.')[2]} dynamics plugin, the "
+def check_compatible(path: str | Path, saved: RunInfo, game: str, plugin: str | None) -> None:
+    """Raise a one-line CheckpointError naming `path` when its checkpoint (`saved`) is of another game (`game`: its
+    canonical name) or dynamics plugin than the config's (Lightning would otherwise load the checkpoint's model config
+    over the config's own)."""
+    if saved.game is not None and saved.game != game:
+        raise CheckpointError(f"{path}: a checkpoint of {saved.game}, the config trains {game}")
+    if saved.plugin and plugin and plugin_class(saved.plugin) != plugin_class(plugin):
+        raise CheckpointError(f"{path}: a checkpoint of the {saved.plugin.rpartition('.')[2]} dynamics plugin, the "
                               f"config's is {plugin.rpartition('.')[2]} (model.dynamics.class_path)")
 
 

@@ -7,7 +7,8 @@ import json
 import shutil
 from pathlib import Path
 
-from jedi.run.checkpoints import CheckpointError, load_checkpoint_file
+from jedi.run.checkpoint_info import read_run_info
+from jedi.run.checkpoints import CheckpointError
 from jedi.run.scores import SCORES_FILE
 
 CHECKPOINTS = "checkpoints"
@@ -46,18 +47,15 @@ def describe_run(run_dir: Path, max_epochs: int | None, budget: int | None) -> s
     path = newest_checkpoint(run_dir)
     if path is not None:
         try:
-            checkpoint = load_checkpoint_file(path)
+            info = read_run_info(path)
         except CheckpointError:
             parts.append(f"{path.name} unreadable")
         else:
-            game = checkpoint.get("OnlineReplayDataModule", {}).get("game")
-            steps = next((s["env_steps"] for s in checkpoint.get("callbacks", {}).values()
-                          if isinstance(s, dict) and "env_steps" in s), None)
             of_epochs = f" of {max_epochs}" if max_epochs else ""
             of_budget = f" of {budget:,}" if budget else ""
-            epoch = f"epoch {int(checkpoint.get('epoch', -1)) + 1}{of_epochs}"
-            reached = f"{epoch}, {steps:,}{of_budget} env steps" if steps is not None else epoch
-            parts.append(f"{game + ', ' if game and not scores.is_file() else ''}{reached} ({path.name})")
+            epoch = f"epoch {info.epoch}{of_epochs}"
+            reached = f"{epoch}, {info.env_steps:,}{of_budget} env steps" if info.env_steps is not None else epoch
+            parts.append(f"{info.game + ', ' if info.game and not scores.is_file() else ''}{reached} ({path.name})")
     return "; ".join(parts)
 
 

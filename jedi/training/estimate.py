@@ -1,8 +1,9 @@
-"""What a run will take on a CPU, from the floating-point work of its updates and this CPU's measured speed.
+"""What a run will take on a CPU, from the floating-point work of its updates and this CPU's measured speed:
+`CpuEstimate`, the callback that says it before a CPU run's first epoch.
 
 Each network is run once at batch 1 under `torch.utils.flop_counter` (no gradient, its own noise generator: nothing
-the run trains or draws changes); an update's FLOPs follow from the phase's batch and segment sizes (backward ~2x
-forward), and the CPU's speed from a few timed imagined steps of this run's world model at batch 8.
+the run trains or draws changes); an update's FLOPs follow from the phase's batch and segment sizes (backward counted
+as twice the forward), and the CPU's speed from a few timed imagined steps of this run's world model at batch 8.
 """
 
 from __future__ import annotations
@@ -11,8 +12,13 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import lightning as L
 import torch
+from lightning.pytorch.callbacks import Callback
 from torch.utils.flop_counter import FlopCounterMode
+
+from jedi.training.durations import format_duration
+from jedi.training.progress import Progress
 
 TRAIN_FACTOR = 3  # forward + backward (about twice the forward)
 
@@ -101,28 +107,28 @@ LONG_S = 24 * 3600  # a CPU run longer than this is pointed at the CPU setting
 CPU_CONFIG = "configs/atari_cpu.yaml"
 
 
-def long_duration(seconds: float) -> str:
-    """`130 days`, `31 h`, `1 h 52 min`, `25 min`, `1 min 6 s` or `45 s`."""
-    if seconds >= 2 * 86400:
-        return f"{seconds / 86400:,.0f} days"
-    if seconds >= 10 * 3600:
-        return f"{seconds / 3600:.0f} h"
-    if seconds >= 3600:
-        return f"{int(seconds // 3600)} h {int(seconds % 3600 // 60)} min"
-    if seconds >= 600:
-        return f"{seconds / 60:.0f} min"
-    return f"{int(seconds // 60)} min {int(seconds % 60)} s" if seconds >= 60 else f"{seconds:.0f} s"
-
-
 def cpu_start_line(agent: Any, phases: Mapping[str, Any], frame_shape: tuple[int, int, int], first_epoch: int,
                    last_epoch: int) -> str:
     """The line `jedi fit` starts a CPU run with: what its updates will take here, and the CPU setting where that is
     more than a day."""
     est = training_seconds(agent, phases, frame_shape, first_epoch, last_epoch)
     threads = torch.get_num_threads()
-    line = (f"jedi fit: no GPU: the updates of epochs {first_epoch}-{last_epoch} take about {long_duration(est['total_s'])} "
-            f"on this CPU ({threads} thread{'s' if threads > 1 else ''}; {long_duration(est['epoch_s'])} per later epoch, "
+    line = (f"jedi fit: no GPU: the updates of epochs {first_epoch}-{last_epoch} take about {format_duration(est['total_s'])} "
+            f"on this CPU ({threads} thread{'s' if threads > 1 else ''}; {format_duration(est['epoch_s'])} per later epoch, "
             f"from their FLOPs at the measured {est['flops_per_s'] / 1e9:.0f} GFLOP/s)")
     if est["total_s"] > LONG_S:
         line += f"; {CPU_CONFIG} is the setting meant for a CPU (docs/atari_cpu.md)"
     return line
+
+
+class CpuEstimate(Callback):
+    """On a CPU, as training starts: the `cpu_start_line` of the epochs left, above the progress bar when it is drawn."""
+
+    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        """Print the line for an agent fitted on the online replay on a CPU, when epochs are left."""
+        phases = getattr(trainer.datamodule, "phases", None)
+        first, last = trainer.current_epoch + 1, trainer.max_epochs
+        if pl_module.device.type == "cpu" and phases and hasattr(pl_module, "world_model") and last and first <= last:
+            line = cpu_start_line(pl_module, phases, trainer.datamodule.frame_shape, first, last)
+            bar = trainer.progress_bar_callback
+            (bar.print if isinstance(bar, Progress) else print)(line, flush=True)

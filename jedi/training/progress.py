@@ -17,20 +17,10 @@ import torch
 from lightning.pytorch.callbacks import TQDMProgressBar
 
 from jedi.training.collector import find_collector
-from jedi.training.estimate import cpu_start_line
+from jedi.training.durations import format_duration
 
 LOSSES = (("D", "dynamics/loss"), ("R", "reward_end/loss"), ("AC", "actor_critic/loss"))
 PHASE_NAMES = {"dynamics": "D", "reward_end": "R", "actor_critic": "AC"}
-
-
-def format_duration(seconds: float) -> str:
-    """1h02m, 3m05s or 12s."""
-    seconds = int(round(seconds))
-    if seconds >= 3600:
-        return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
-    if seconds >= 60:
-        return f"{seconds // 60}m{seconds % 60:02d}s"
-    return f"{seconds}s"
 
 
 def projected_epoch_s(update_s: dict[str, float], updates: dict[str, int], later_updates: dict[str, int],
@@ -91,16 +81,6 @@ class Progress(TQDMProgressBar):
     def is_enabled(self) -> bool:
         """The TQDM bar is drawn only in `tqdm` mode (Lightning's own switch still applies)."""
         return super().is_enabled and self.mode == "tqdm"
-
-    def on_train_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        """On a CPU, say first what the run's updates will take there (`jedi.training.estimate`)."""
-        super().on_train_start(trainer, pl_module)
-        phases = getattr(trainer.datamodule, "phases", None)
-        if pl_module.device.type == "cpu" and phases and hasattr(pl_module, "world_model") and trainer.max_epochs:
-            first = trainer.current_epoch + 1
-            if first <= trainer.max_epochs:
-                self.print(cpu_start_line(pl_module, phases, trainer.datamodule.frame_shape, first, trainer.max_epochs),
-                           flush=True)
 
     def on_train_epoch_start(self, trainer: L.Trainer, *args: Any) -> None:
         """Start the epoch's clock (collection included) and the bar."""
@@ -187,7 +167,8 @@ class Progress(TQDMProgressBar):
         """The expected length of the epochs to come: the mean of the last 10 after the run's first epoch.
 
         Right after the run's first epoch, whose update counts are longer, it is projected per phase to the
-        later epochs' counts (the datamodule's `phases`); the first epoch alone overstates it 14x on Catch.
+        later epochs' counts (the datamodule's `phases`): the first epoch's own length would overstate every later
+        one by about the ratio of the two update counts.
         """
         recent = self._durations[1:][-10:]
         if recent:

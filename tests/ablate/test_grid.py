@@ -14,29 +14,14 @@ from rich.console import Console
 
 from jedi.ablate import local
 from jedi.ablate.command import main
-from jedi.ablate.grid import GridError, cell_command, expand_grid, parse_games, parse_seeds, parse_variants
+from jedi.ablate.grid import GridError, cell_command, parse_games, parse_seeds, parse_variants
 from jedi.ablate.table import DONE, FAILED, PENDING, RUNNING, GridDisplay, Progress, Status, last_progress, parse_progress
 from jedi.games import UnknownGameError, games
 from jedi.scoring.subsets import derive_split
+from tests.helpers import ABLATE_CONFIGS, DEBUG, Recorder, cells, finish
 
-ROOT = Path(__file__).resolve().parents[2]
-HERE = Path(__file__).parent
-DEBUG = ROOT / "configs" / "debug.yaml"
+HERE = ABLATE_CONFIGS
 GRID = ["--base", str(DEBUG), "--configs-dir", str(HERE)]
-
-
-def cells(tmp_path: Path, variants: str = "jedi,variant_b", games_: str = "Breakout", seeds: str = "1") -> list:
-    """The grid's cells under tmp_path/out, with the test configs."""
-    return expand_grid(parse_variants(variants, HERE), parse_games(games_), parse_seeds(seeds), out=tmp_path / "out",
-                       base=DEBUG, configs_dir=HERE)
-
-
-def finish(cell, method: str = "JEDI", returns: tuple[float, ...] = (1.0,)) -> None:
-    """Write the scores.json a finished fit leaves."""
-    cell.run_dir.mkdir(parents=True, exist_ok=True)
-    cell.scores.write_text(json.dumps({"method": method, "game": cell.game, "seed": cell.seed, "env_steps": 100,
-                                       "episode_returns": list(returns), "episode_lengths": [10] * len(returns),
-                                       "mean_return": sum(returns) / len(returns)}))
 
 
 def checkpoint(cell) -> None:
@@ -151,18 +136,6 @@ def fake_fit(tmp_path: Path, sleep_s: float | dict[str, float]):
                 f" time.sleep({sleep}); os.makedirs({str(cell.run_dir)!r}, exist_ok=True); open({str(cell.scores)!r}, 'w')")
         return local.subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
     return start
-
-
-class Recorder:
-    """A display that records the running cells at each refresh, and can raise KeyboardInterrupt at one."""
-
-    def __init__(self, statuses, interrupt_at: int | None = None) -> None:
-        self.statuses, self.interrupt_at, self.running = statuses, interrupt_at, []
-
-    def refresh(self) -> None:
-        self.running.append(sum(s.state == RUNNING for s in self.statuses.values()))
-        if len(self.running) == self.interrupt_at:
-            raise KeyboardInterrupt
 
 
 def test_the_local_launcher_runs_n_at_once_each_on_the_least_busy_gpu(tmp_path, monkeypatch):

@@ -17,12 +17,10 @@ from jedi.ablate.command import main
 from jedi.ablate.grid import expand_grid
 from jedi.ablate.ray_launcher import RayOptions
 from jedi.ablate.table import Status
+from tools.faults.ablate_load import fit_pids  # the fits under a path, found through /proc
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).parent
-sys.path.insert(0, str(ROOT / "tools"))
-
-from ablate_load import fit_pids  # noqa: E402  (the fits under a path, found through /proc)
 
 TINY = ROOT / "tests" / "training" / "tiny_atari.yaml"  # 90 env steps, then 30 an epoch; seconds an epoch
 # Four epochs (90 + 3 x 30 = 180 env steps, the whole budget): after the first last.ckpt three epochs and the final

@@ -15,7 +15,7 @@ from jedi.ablate.share import CONTEXT_HEADROOM, GpuShare, gpu_share
 from jedi.ablate.slurm_launcher import fit_env, parse_mem, parse_sbatch, parse_time
 from jedi.ablate.table import DONE, FAILED, Status
 from jedi.run.resources import GPU_MEMORY_ENV, gpu_memory_fraction
-from tests.ablate.test_grid import Recorder, cells, finish
+from tests.helpers import Recorder, cells, finish
 
 
 @pytest.mark.parametrize(("gpus_per_cell", "cells_per_gpu", "expected"), [

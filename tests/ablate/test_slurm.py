@@ -1,4 +1,4 @@
-"""`jedi ablate --launcher slurm` through a real one-node Slurm on this machine (tools/slurm_local.py: munged,
+"""`jedi ablate --launcher slurm` through a real one-node Slurm on this machine (tools/faults/slurm_local.py: munged,
 slurmctld, slurmd), and through submitit's local executor where there is no Slurm; real `jedi fit` cells on ALE
 Breakout (configs/debug.yaml). CI installs Slurm and sets JEDI_REQUIRE_SLURM=1, so there the Slurm tests cannot skip."""
 
@@ -7,12 +7,11 @@ from __future__ import annotations
 import importlib.util
 import os
 import subprocess
-import sys
 import time
 
 import pytest
 
-from tests.ablate.test_sweep import (
+from tests.helpers import (
     FIT_ARGS,
     ROOT,
     TWO_EPOCHS,
@@ -21,10 +20,7 @@ from tests.ablate.test_sweep import (
     fit_headers,
     runs,
 )
-
-sys.path.insert(0, str(ROOT / "tools"))
-
-import slurm_local  # noqa: E402  (the one-node cluster)
+from tools.faults import slurm_local  # the one-node cluster
 
 SLURM_ARGS = ("--launcher", "slurm", "--gpus-per-cell", "0", "--cpus-per-cell", "1")
 

@@ -12,50 +12,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tools"))
-
-from ablate_load import fit_pids, parent  # noqa: E402  (the fits of a grid, found through /proc)
-
-HERE = Path(__file__).parent
-FIT_ARGS = ["--", "--trainer.max_epochs", "1", "--evaluation.episodes", "1", "--evaluation.num_envs", "1"]
-# Two epochs for the interrupted sweep: after the first last.ckpt a whole epoch is left, so Ctrl-C lands mid-run
-# even on a fast machine (with one epoch, only a 1-episode evaluation was left and the sweep could finish first).
-TWO_EPOCHS = ["--", "--trainer.max_epochs", "2", "--evaluation.episodes", "1", "--evaluation.num_envs", "1"]
-METHODS = {"jedi": "JEDI", "variant_b": "JEDI-b"}
-
-
-def ablate_argv(out: Path, *args: str, variants: str = "jedi,variant_b", fit_args: list[str] = FIT_ARGS) -> list[str]:
-    """`python -m jedi ablate` over jedi + the test variant on Breakout, seed 1, with one-epoch fits."""
-    return [sys.executable, "-m", "jedi", "ablate", "--variants", variants, "--games", "Breakout", "--seeds", "1",
-            "--base", str(ROOT / "configs" / "debug.yaml"), "--configs-dir", str(HERE), "--out", str(out), *args, *fit_args]
-
-
-def ablate(out: Path, *args: str, fit_args: list[str] = FIT_ARGS) -> subprocess.CompletedProcess:
-    """Run the sweep to its end."""
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0"}
-    return subprocess.run(ablate_argv(out, *args, fit_args=fit_args), cwd=ROOT, capture_output=True, text=True, timeout=900,
-                          env=env)
-
-
-def runs(out: Path) -> dict[str, Path]:
-    """The grid's two run directories by variant."""
-    return {variant: out / variant / "Breakout-seed1" for variant in METHODS}
-
-
-def fit_headers(run: Path) -> list[str]:
-    """The lines `jedi ablate` wrote into a cell's fit.log, one per start of its fit (fresh start or resume)."""
-    return [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
-
-
-def assert_finished_with_their_methods(out: Path, epochs: int = 1) -> None:
-    """Both cells wrote scores.json with their variant's method, after 200 env steps then 50 per further epoch."""
-    steps = 200 + 50 * (epochs - 1)
-    for variant, run in runs(out).items():
-        scores = json.loads((run / "scores.json").read_text())
-        assert (scores["method"], scores["game"], scores["seed"]) == (METHODS[variant], "Breakout", 1)
-        assert scores["env_steps"] == steps and len(scores["episode_returns"]) == 1
-        assert f"epoch {epochs}/{epochs} | env {steps}/400" in (run / "fit.log").read_text()
+from tests.helpers import ROOT, TWO_EPOCHS, ablate, ablate_argv, assert_finished_with_their_methods, fit_headers, runs
+from tools.faults.ablate_load import fit_pids, parent  # the fits of a grid, found through /proc
 
 
 def assert_rerun_skips(out: Path, *args: str) -> None:

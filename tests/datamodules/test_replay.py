@@ -7,22 +7,7 @@ import numpy as np
 import pytest
 
 from jedi.datamodules.replay import EpisodeReplay, ReplayError
-
-
-def frame(episode: int, t: int = 0) -> np.ndarray:
-    """A 64x64x3 frame that says where it came from: channel 0 holds the episode + 1, channel 1 the time t."""
-    f = np.zeros((64, 64, 3), dtype=np.uint8)
-    f[..., 0], f[..., 1] = episode + 1, t
-    return f
-
-
-def fill(replay: EpisodeReplay, lengths: list[int], *, close_last: bool = True, base: int = 0) -> None:
-    """Episodes of the given lengths, numbered from `base`; action t % 3, reward t at step t."""
-    for e, length in enumerate(lengths, start=base):
-        replay.start_episode(frame(e))
-        for t in range(length):
-            end = close_last or e < base + len(lengths) - 1
-            replay.add_step(t % 3, float(t), end and t == length - 1, False, frame(e, t + 1))
+from tests.helpers import fill, frame
 
 
 def test_episode_layout_keeps_the_final_observation(tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -20,17 +21,13 @@ from jedi.dream.probe import Probe, train_probe
 from jedi.dream.rollout import dream
 from jedi.dream.strip import GAP, HEADER, LABEL, dream_strip, strip_cell
 from jedi.dream.video import CAPTION
-from tests.datamodules.test_replay import fill
-from tests.test_fit_command import jedi
-from tests.training.test_diagnostics import TINY_CATCH
+from tests.helpers import fill, jedi
 
 
 @pytest.fixture(scope="module")
-def catch_run(tmp_path_factory) -> Path:
-    """tiny Catch fitted 2 epochs (32x32 frames, 8x8x8 latents)."""
-    run = tmp_path_factory.mktemp("dream") / "run"
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(run))
-    return run
+def catch_run(tiny_catch_run, tmp_path_factory) -> Path:
+    """A copy of the shared tiny Catch run (2 epochs, 32x32 frames, 8x8x8 latents), which `jedi dream` writes into."""
+    return Path(shutil.copytree(tiny_catch_run, tmp_path_factory.mktemp("dream") / "run"))
 
 
 @pytest.fixture(scope="module")

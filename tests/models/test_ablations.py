@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from jedi.models.dynamics import LatentDiffusion, LatentDiffusionDecoder, LatentMSE, PixelDiffusion
+from jedi.models.dynamics import DiffusionConfig, LatentDiffusion, LatentDiffusionDecoder, LatentMSE, PixelDiffusion
 from jedi.models.dynamics.pixel_diffusion import quantize
 from tests.models.tiny import FRAME, conditioning_of_each_term, random_batch, randomize_output_layer
 
@@ -38,10 +38,11 @@ def test_without_the_dynamics_gradient_the_encoders_gradient_from_the_dynamics_l
 
 def test_the_decoders_reconstruction_gradient_reaches_the_encoder_in_proportion_to_its_weight():
     batch = random_batch("dynamics", 4, 6)
-    g0 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=0.0), batch)
-    g1 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=1.0), batch)
-    g2 = encoder_grad(build(LatentDiffusionDecoder, random_switch=0.0, reconstruction_weight=2.0), batch)
-    plain = encoder_grad(build(LatentDiffusion, random_switch=0.0), batch)
+    teacher_forced = DiffusionConfig(random_switch=0.0)
+    g0 = encoder_grad(build(LatentDiffusionDecoder, diffusion=teacher_forced, reconstruction_weight=0.0), batch)
+    g1 = encoder_grad(build(LatentDiffusionDecoder, diffusion=teacher_forced, reconstruction_weight=1.0), batch)
+    g2 = encoder_grad(build(LatentDiffusionDecoder, diffusion=teacher_forced, reconstruction_weight=2.0), batch)
+    plain = encoder_grad(build(LatentDiffusion, diffusion=teacher_forced), batch)
     torch.testing.assert_close(g0, plain)  # weight 0: exactly JEDI's gradient
     # float32 rounding alone: each gradient is a sum over at most the batch's n pixel values, within n * eps of its
     # scale (the gamma_n bound of a sum); the residual adds g2, -2 g1 and g0, four such errors

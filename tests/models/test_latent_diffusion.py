@@ -5,6 +5,7 @@ import random
 import pytest
 import torch
 
+from jedi.models.dynamics import DiffusionConfig
 from tests.models.tiny import conditioning_of_each_term, random_batch, randomize_output_layer, tiny_dynamics
 
 
@@ -22,7 +23,7 @@ def test_the_target_latent_carries_no_gradient_while_the_conditioning_latents_do
 
 def test_the_encoder_learns_from_the_loss_only_through_the_conditioning_frames():
     torch.manual_seed(0)
-    d = tiny_dynamics(random_switch=0.0)
+    d = tiny_dynamics(diffusion=DiffusionConfig(random_switch=0.0))
     randomize_output_layer(d)
     batch = random_batch("dynamics", 4, 5)  # 4 conditioning frames + 1 target: one loss term
     pixels = []
@@ -58,7 +59,7 @@ def test_d_is_preconditioned_at_the_total_noise_level_when_sampling():
 def test_random_switching_happens_with_its_probability(p, n):
     torch.manual_seed(0)
     random.seed(0)
-    d = tiny_dynamics(random_switch=p)
+    d = tiny_dynamics(diffusion=DiffusionConfig(random_switch=p))
     batch = random_batch("dynamics", 1, 6)
     switched = sum(d.loss(batch)[1]["switched"] for _ in range(n))
     expected, sd = n * p, (n * p * (1 - p)) ** 0.5
@@ -83,7 +84,7 @@ def test_a_switched_term_conditions_on_the_prediction_without_gradient():
     # DIAMOND computes the fed-back prediction without gradient: the second term's loss reaches D only directly
     # without the dynamics gradient E's latents carry none, so the stacked conditioning has gradient only if
     # the prediction fed back into it has
-    d = tiny_dynamics(random_switch=1.0, dynamics_grad=False)
+    d = tiny_dynamics(diffusion=DiffusionConfig(random_switch=1.0), dynamics_grad=False)
     randomize_output_layer(d, scale=1.0)
     seen, logs = conditioning_of_each_term(d, random_batch("dynamics", 4, 6))
     assert logs["switched"] == 1.0 and not seen[1].requires_grad
@@ -91,7 +92,7 @@ def test_a_switched_term_conditions_on_the_prediction_without_gradient():
 
 def test_masked_targets_do_not_count():
     torch.manual_seed(0)
-    d = tiny_dynamics(random_switch=0.0)
+    d = tiny_dynamics(diffusion=DiffusionConfig(random_switch=0.0))
     randomize_output_layer(d)
     batch = random_batch("dynamics", 4, 5)
     batch["mask_obs"][:2, 4] = False  # the targets of the first two segments are padding
@@ -118,7 +119,7 @@ def test_latents_and_imagined_latents_stay_inside_the_clamp():
 
 
 def test_imagine_step_is_seeded_by_its_generator():
-    d = tiny_dynamics(s_churn=1.0)
+    d = tiny_dynamics(diffusion=DiffusionConfig(s_churn=1.0))
     randomize_output_layer(d)
     z = torch.randn(2, 4, *d.state_shape).clamp(-3, 3)
     a = torch.zeros(2, 4, dtype=torch.long)
@@ -133,3 +134,9 @@ def test_state_shape_follows_the_encoder():
     from jedi.models.dynamics import LatentDiffusion
 
     assert LatentDiffusion(4).state_shape == (16, 8, 8)  # the paper's 16x8x8 = 1024-dim latent
+
+
+@pytest.mark.parametrize("p", [-0.1, 1.5])
+def test_the_random_switch_is_a_probability(p):
+    with pytest.raises(ValueError, match="random_switch is a probability"):
+        DiffusionConfig(random_switch=p)

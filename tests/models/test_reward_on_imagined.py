@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 import torch
 
-from jedi.agent.open_loop import imagine_open_loop
 from jedi.agent.world_model import RewardEndConfig, WorldModel
 from tests.models.tiny import FRAME, randomize_output_layer, tiny_dynamics
 
@@ -35,7 +34,7 @@ def test_the_last_rows_after_their_context_are_ds_open_loop_imagination_and_the_
     torch.manual_seed(7)
     mixed = wm.imagined_rows(z, data["action"])
     torch.manual_seed(7)
-    expected = imagine_open_loop(wm.dynamics, z[2:].detach(), data["action"][2:])  # the same noise
+    expected = wm.dynamics.imagine_open_loop(z[2:].detach(), data["action"][2:])  # the same noise
     assert torch.equal(mixed[:2], z[:2])  # rows 0-1: E's latents
     assert torch.equal(mixed[2:, :k], z[2:, :k])  # rows 2-3: the real context ...
     assert torch.equal(mixed[2:, k:], expected[:, k:])  # ... then D's imagination under the segment's actions

@@ -16,12 +16,11 @@ import torch
 import yaml
 
 from jedi.agent.agent import Agent
-from jedi.agent.open_loop import flat_logs, imagine_open_loop, open_loop_report, open_loop_segments, reward_end_scores
+from jedi.agent.open_loop import flat_logs, open_loop_report, open_loop_segments, reward_end_scores
 from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
-from tests.test_fit_command import ONE_THREAD, jedi
+from jedi.models.dynamics import Dynamics
+from tests.helpers import ONE_THREAD, ROOT, TINY_CATCH, TINY_CATCH_RUN, final_state, jedi
 
-TINY_CATCH = Path(__file__).with_name("tiny_catch.yaml")
-ROOT = Path(__file__).resolve().parents[2]
 N = 4  # conditioning states
 
 
@@ -29,6 +28,7 @@ class Oracle:
     """Dynamics that imagines the true next state of known sequences z (B, L, *S) (or repeats the last one)."""
 
     num_conditioning = N
+    imagine_open_loop = Dynamics.imagine_open_loop
 
     def __init__(self, z: torch.Tensor, copy_last: bool = False) -> None:
         self.z, self.copy_last, self.t = z, copy_last, N
@@ -91,7 +91,7 @@ def test_imagine_open_loop_conditions_each_step_on_the_previous_n_states_and_the
 
     z = torch.arange(2 * 7, dtype=torch.float32).reshape(2, 7, 1)  # (B, L, S)
     action = torch.arange(2 * 6).reshape(2, 6)
-    imagine_open_loop(Spy(z), z, action)
+    Spy(z).imagine_open_loop(z, action)
     assert len(seen) == 3
     for k, (states, actions) in enumerate(seen):
         assert torch.equal(states, z[:, k:k + N]) and torch.equal(actions, action[:, k:k + N])
@@ -135,21 +135,13 @@ def test_segments_come_from_whole_episodes_that_are_long_enough(tmp_path):
     assert open_loop_segments(replay, np.random.default_rng(0), 5, 11) is None
 
 
-def final_state(run: Path) -> dict[str, torch.Tensor]:
-    return torch.load(run / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
-
-
 @pytest.fixture(scope="module")
-def tiny_runs(tmp_path_factory) -> tuple[Path, Path]:
-    """Two fits of tiny Catch with a checkpoint every epoch, with the diagnostics and without them (one thread)."""
-    root = tmp_path_factory.mktemp("diagnostics")
-    with_diagnostics, without = root / "with", root / "without"
-    periodic = ("--periodic_checkpoint.every_n_epochs", "1")
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(with_diagnostics), *periodic,
-         env=ONE_THREAD)
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(without), *periodic,
+def tiny_runs(tiny_catch_run, tmp_path_factory) -> tuple[Path, Path]:
+    """Two fits of tiny Catch with a checkpoint every epoch, with the diagnostics (the shared run) and without them."""
+    without = tmp_path_factory.mktemp("diagnostics") / "without"
+    jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--trainer.default_root_dir", str(without),
          "--diagnostics.every_n_epochs", "0", env=ONE_THREAD)
-    return with_diagnostics, without
+    return tiny_catch_run, without
 
 
 def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learns_without_them(tiny_runs):
@@ -205,7 +197,7 @@ def test_the_logged_scores_of_r_on_real_states_are_those_of_the_epochs_model_on_
 
 
 def test_open_loop_tool_reads_a_periodic_checkpoint_with_the_replay_it_was_saved_with(tiny_runs):
-    """tools/open_loop.py --ckpt: the epoch-1 checkpoint's replay is the one of its epoch, not the grown one on disk."""
+    """tools/analysis/open_loop.py --ckpt: the epoch-1 checkpoint's replay is the one of its epoch, not the grown one on disk."""
     run, _ = tiny_runs
     def steps(name: str) -> int:
         return int(replay_at_checkpoint(run, torch.load(run / "checkpoints" / f"{name}.ckpt", weights_only=True)).lengths.sum())

@@ -12,8 +12,7 @@ import pytest
 import torch
 
 from jedi.run.scores import EVALUATION_COLUMNS, EVALUATIONS_FILE
-from tests.test_fit_command import ONE_THREAD, jedi
-from tests.training.test_diagnostics import TINY_CATCH, final_state
+from tests.helpers import ONE_THREAD, TINY_CATCH, final_state, jedi
 
 EVAL = ("--evaluation.every_n_epochs", "1", "--evaluation.episodes_during_training", "3")
 LINES = ("--trainer.enable_progress_bar", "true", "--progress.bar", "lines", "--progress.every_s", "0")

@@ -5,11 +5,13 @@ from types import SimpleNamespace
 import pytest
 
 from jedi.datamodules.online import Phase
-from jedi.training.progress import Progress, format_duration, projected_epoch_s
+from jedi.training.durations import format_duration
+from jedi.training.progress import Progress, projected_epoch_s
 
 
 @pytest.mark.parametrize(("seconds", "text"), [(0.4, "0s"), (59.6, "1m00s"), (61, "1m01s"), (3599, "59m59s"),
-                                                (3600, "1h00m"), (11 * 3600 + 17 * 60 + 5, "11h17m")])
+                                                (3600, "1h00m"), (11 * 3600 + 17 * 60 + 5, "11h17m"),
+                                                (86399, "23h59m"), (3 * 86400 + 4 * 3600 + 59, "3d04h")])
 def test_durations_read_like_a_clock(seconds, text):
     assert format_duration(seconds) == text
 

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import json
 
-from tests.test_fit_command import ONE_THREAD, jedi
-from tests.training.test_diagnostics import TINY_CATCH
+from tests.helpers import ONE_THREAD, TINY_CATCH, jedi
 
 
 def test_a_fit_stopped_by_max_time_writes_scores_json_at_the_env_steps_it_reached(tmp_path):

@@ -1,4 +1,4 @@
-# An Atari run at the smallest sizes that run every phase: seconds per epoch on 2 CPU cores (tools/ablate_load.py).
+# An Atari run at the smallest sizes that run every phase: seconds per epoch on 2 CPU cores (tools/faults/ablate_load.py).
 seed_everything: 1
 trainer:
   max_epochs: 2

@@ -16,7 +16,8 @@ class Dynamics(nn.Module, ABC):
 
     States are what the reward/end model and the actor-critic read: `encode` maps frames to states (with
     gradient where the encoder learns from the other losses), `loss` trains the model on a world-model batch,
-    `imagine_step` samples the next state from the last `num_conditioning` states and actions. A plugin records
+    `imagine_step` samples the next state from the last `num_conditioning` states and actions (`imagine_open_loop`
+    chains it along a segment's real actions). A plugin records
     the arguments it was made with (`config`), so a checkpoint of an agent rebuilds it however it was built.
     """
 
@@ -50,6 +51,17 @@ class Dynamics(nn.Module, ABC):
     @abstractmethod
     def imagine_step(self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         """The next state (B, *state_shape) after states (B, n, *state_shape) and their actions (B, n)."""
+
+    def imagine_open_loop(self, states: torch.Tensor, actions: torch.Tensor,
+                          generator: torch.Generator | None = None) -> torch.Tensor:
+        """states (B, L, *S) with those after the first num_conditioning replaced by `imagine_step`'s samples under the
+        real actions (B, >= L - 1), each step conditioned on the samples before it (open loop)."""
+        n = self.num_conditioning
+        imagined = list(states[:, :n].unbind(1))  # n x (B, *S)
+        for t in range(n, states.shape[1]):
+            history = torch.stack(imagined[-n:], dim=1)  # (B, n, *S)
+            imagined.append(self.imagine_step(history, actions[:, t - n:t], generator))  # (B, *S)
+        return torch.stack(imagined, dim=1)  # (B, L, *S)
 
     def encoder_parameters(self) -> list[nn.Parameter]:
         """Parameters of the frame encoder, trained at `encoder_lr_scale` by every loss that reaches it (none by default)."""

@@ -8,8 +8,8 @@ from typing import Any
 
 import torch
 
-from jedi.models.diffusion import EDMPrecond, Sampler, SamplerForm, TrainingNoise
 from jedi.models.dynamics.base import Dynamics
+from jedi.models.dynamics.diffusion_config import DiffusionConfig
 
 
 def masked_mse(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -26,21 +26,16 @@ class DiffusionDynamics(Dynamics):
     prediction, detached (DIAMOND's autoregressive step, whose prediction is computed without gradient), instead
     of the real state: 0.5 for JEDI, 1 (always) for DIAMOND. Subclasses give the states (`encode`), the network F
     (`self.denoiser`, called with c_in x_sigma, c_noise, the conditioning states / sigma_data and the actions) and
-    the output range (`clamp_output`). `sampler_form` picks DIAMOND's sampler or EDM's (`jedi.models.diffusion.Sampler`).
+    the output range (`clamp_output`). The EDM and sampler settings are one `DiffusionConfig`.
     """
 
-    def __init__(self, num_conditioning: int, sigma_data: float, p_mean: float, p_std: float, sigma_min_train: float,
-                 sigma_max_train: float, offset_noise: float, sampling_steps: int, sampling_order: int, sigma_min: float,
-                 sigma_max: float, rho: float, s_churn: float, random_switch: float, sampler_form: SamplerForm = "diamond"
-                 ) -> None:
+    def __init__(self, num_conditioning: int, diffusion: DiffusionConfig) -> None:
         super().__init__()
-        if not 0.0 <= random_switch <= 1.0:
-            raise ValueError(f"random_switch is a probability, got {random_switch}")
         self.num_conditioning = num_conditioning
-        self.precond = EDMPrecond(sigma_data)
-        self.noise = TrainingNoise(p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise)
-        self.sampler = Sampler(sampling_steps, sigma_min, sigma_max, rho, sampling_order, s_churn, form=sampler_form)
-        self.random_switch = random_switch
+        self.precond = diffusion.precond()
+        self.noise = diffusion.training_noise()
+        self.sampler = diffusion.sampler()
+        self.random_switch = diffusion.random_switch
 
     def network(self, x_sigma: torch.Tensor, sigma: torch.Tensor, x_cond: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """F's output for x_sigma (B, *S) at total noise levels sigma (B,), conditioned on (B, n, *S) and (B, n)."""

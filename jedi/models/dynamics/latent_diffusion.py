@@ -8,9 +8,11 @@ import torch
 from torch import nn
 
 from jedi.models.denoiser import DenoiserNet
-from jedi.models.diffusion import SamplerForm
+from jedi.models.dynamics.diffusion_config import DiffusionConfig
 from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
 from jedi.models.encoder import Encoder, soft_clamp, to_pixels
+
+JEDI_DIFFUSION = DiffusionConfig()  # the paper's settings, DiffusionConfig's defaults
 
 
 class LatentDiffusion(DiffusionDynamics):
@@ -18,7 +20,7 @@ class LatentDiffusion(DiffusionDynamics):
 
     Each loss term conditions D on 4 latents of E (with gradient, so E learns through them) and denoises a
     stop-gradient target latent; the second term's newest conditioning latent is, with probability
-    `random_switch`, D's own one-step prediction instead of E's latent.
+    `diffusion.random_switch`, D's own one-step prediction instead of E's latent.
 
     D's network is DIAMOND's UNet at one level without downsampling (`channels`, `depths`, `attention`).
     Ablation switches: `clamp: null` drops C(z) on E's and D's outputs; `dynamics_grad: false` stops the
@@ -38,27 +40,12 @@ class LatentDiffusion(DiffusionDynamics):
         depths: tuple[int, ...] = (1,),
         attention: tuple[bool, ...] = (False,),
         cond_dim: int = 256,
-        sigma_data: float = 1.0,
-        p_mean: float = -0.4,
-        p_std: float = 1.2,
-        sigma_min_train: float = 2e-3,
-        sigma_max_train: float = 20.0,
-        offset_noise: float = 0.3,
-        sampling_steps: int = 3,
-        sampling_order: int = 1,
-        sigma_min: float = 2e-3,
-        sigma_max: float = 5.0,
-        rho: float = 7.0,
-        s_churn: float = 0.0,
-        random_switch: float = 0.5,
-        sampler_form: SamplerForm = "diamond",
+        diffusion: DiffusionConfig = JEDI_DIFFUSION,
         encoder_lr_scale: float = 0.3,
         frame_size: int = 64,
         dynamics_grad: bool = True,
     ) -> None:
-        super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
-                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch,
-                         sampler_form)
+        super().__init__(num_conditioning, diffusion)
         self.encoder_channels, self.encoder_downsample = tuple(encoder_channels), tuple(encoder_downsample)
         self.encoder = Encoder(3, self.encoder_channels, self.encoder_downsample, clamp)
         down = 2 ** sum(bool(d) for d in encoder_downsample)

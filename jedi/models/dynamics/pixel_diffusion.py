@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from jedi.models.denoiser import DenoiserNet
-from jedi.models.diffusion import SamplerForm
+from jedi.models.dynamics.diffusion_config import DiffusionConfig
 from jedi.models.dynamics.diffusion_dynamics import DiffusionDynamics
 from jedi.models.encoder import to_pixels
 
@@ -15,10 +15,13 @@ def quantize(frames: torch.Tensor) -> torch.Tensor:
     return frames.clamp(-1, 1).add(1).div(2).mul(255).floor().div(255).mul(2).sub(1)
 
 
+DIAMOND_DIFFUSION = DiffusionConfig(sigma_data=0.5, random_switch=1.0)  # pixels in [-1, 1]; the switch always taken
+
+
 class PixelDiffusion(DiffusionDynamics):
     """The state is the frame itself (pixels in [-1, 1], no encoder); D is DIAMOND's UNet denoiser (4.41M parameters).
 
-    DIAMOND's training: the second term always (`random_switch` 1) conditions on the first term's prediction,
+    DIAMOND's training: the second term always (`diffusion.random_switch` 1) conditions on the first term's prediction,
     detached, clamped to [-1, 1] and quantized to 8 bits; sampling quantizes every denoised estimate the same way.
     `quantize` truncates toward zero, as DIAMOND's `.byte()` does.
     """
@@ -33,25 +36,10 @@ class PixelDiffusion(DiffusionDynamics):
         depths: tuple[int, ...] = (2, 2, 2, 2),
         attention: tuple[bool, ...] = (False, False, False, False),
         cond_dim: int = 256,
-        sigma_data: float = 0.5,
-        p_mean: float = -0.4,
-        p_std: float = 1.2,
-        sigma_min_train: float = 2e-3,
-        sigma_max_train: float = 20.0,
-        offset_noise: float = 0.3,
-        sampling_steps: int = 3,
-        sampling_order: int = 1,
-        sigma_min: float = 2e-3,
-        sigma_max: float = 5.0,
-        rho: float = 7.0,
-        s_churn: float = 0.0,
-        random_switch: float = 1.0,
-        sampler_form: SamplerForm = "diamond",
+        diffusion: DiffusionConfig = DIAMOND_DIFFUSION,
         frame_size: int = 64,
     ) -> None:
-        super().__init__(num_conditioning, sigma_data, p_mean, p_std, sigma_min_train, sigma_max_train, offset_noise,
-                         sampling_steps, sampling_order, sigma_min, sigma_max, rho, s_churn, random_switch,
-                         sampler_form)
+        super().__init__(num_conditioning, diffusion)
         self.state_shape = (3, frame_size, frame_size)
         self.denoiser = DenoiserNet(num_actions, 3, num_conditioning, tuple(channels), tuple(depths), tuple(attention),
                                     cond_dim)

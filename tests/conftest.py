@@ -1,0 +1,59 @@
+"""Session-wide runs that many tests read: a debug Breakout fit and a tiny Catch fit, each made once.
+
+A test that changes a run works on its own copy (`copy_run`); the others read the shared directory.
+"""
+
+from __future__ import annotations
+
+import importlib
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import DEBUG, ONE_THREAD, TINY_CATCH, TINY_CATCH_RUN, Done, jedi
+
+
+@pytest.fixture(scope="session")
+def debug_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
+    """configs/debug.yaml fitted on real Breakout (2 epochs, 2 test episodes), and what `jedi fit` printed."""
+    run = tmp_path_factory.mktemp("debug") / "run"
+    return run, jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run))
+
+
+@pytest.fixture(scope="session")
+def tiny_catch_run(tmp_path_factory) -> Path:
+    """tests/training/tiny_catch.yaml fitted on one thread (2 epochs, 120 env steps) with the diagnostics, a checkpoint
+    every epoch and a final evaluation of 2 episodes (scores.json)."""
+    run = tmp_path_factory.mktemp("tiny_catch") / "run"
+    jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--trainer.default_root_dir", str(run), env=ONE_THREAD)
+    return run
+
+
+@pytest.fixture
+def copy_run(tmp_path):
+    """Copy a shared run into this test's directory, for a test that changes it."""
+
+    def copy(run: Path) -> Path:
+        return Path(shutil.copytree(run, tmp_path / run.name, symlinks=True))
+
+    return copy
+
+
+@pytest.fixture
+def jedi_main(capsys):
+    """Run `jedi ARGS` in this process through the command's `main` (no subprocess): its exit status and output."""
+    from jedi.cli.main import COMMANDS, LIGHTNING_COMMANDS
+
+    def run(*args: str) -> Done:
+        capsys.readouterr()
+        module = importlib.import_module(COMMANDS[args[0]][0])
+        try:
+            status = module.main(list(args) if args[0] in LIGHTNING_COMMANDS else list(args[1:]))
+        except SystemExit as e:  # --help and --print_config exit through the parser
+            status = e.code
+        out, err = capsys.readouterr()
+        return Done(status, out, err)
+
+    return run
