@@ -25,9 +25,19 @@ def debug_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
 @pytest.fixture(scope="session")
 def tiny_catch_run(tmp_path_factory) -> Path:
     """tests/training/tiny_catch.yaml fitted on one thread (2 epochs, 120 env steps) with the diagnostics, a checkpoint
-    every epoch and a final evaluation of 2 episodes (scores.json)."""
+    and an evaluation every epoch, progress lines (kept in stdout.txt) and a final evaluation (scores.json)."""
     run = tmp_path_factory.mktemp("tiny_catch") / "run"
-    jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--trainer.default_root_dir", str(run), env=ONE_THREAD)
+    done = jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--trainer.default_root_dir", str(run), env=ONE_THREAD)
+    (run / "stdout.txt").write_text(done.stdout)
+    return run
+
+
+@pytest.fixture(scope="session")
+def plain_tiny_catch_run(tmp_path_factory) -> Path:
+    """The shared tiny Catch run without the diagnostics and the evaluations during training: the same weights."""
+    run = tmp_path_factory.mktemp("tiny_catch_plain") / "run"
+    jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--diagnostics.every_n_epochs", "0",
+         "--evaluation.every_n_epochs", "0", "--trainer.default_root_dir", str(run), env=ONE_THREAD)
     return run
 
 

@@ -20,7 +20,12 @@ ROOT = Path(__file__).resolve().parents[1]
 TESTS = ROOT / "tests"
 DEBUG = ROOT / "configs" / "debug.yaml"  # every code path on real Breakout
 TINY_CATCH = TESTS / "training" / "tiny_catch.yaml"  # every phase on Catch, a few seconds an epoch
-TINY_CATCH_RUN = ("--periodic_checkpoint.every_n_epochs", "1", "--evaluation.episodes", "2")  # the shared run's flags
+# The shared tiny Catch run's flags (tests/conftest.py): evaluated every epoch (3 episodes) and at its end (2), with
+# progress lines (off a terminal, one per update); TINY_CATCH_RUN adds a checkpoint every epoch.
+TINY_CATCH_EVALUATED = ("--evaluation.every_n_epochs", "1", "--evaluation.episodes_during_training", "3",
+                        "--evaluation.episodes", "2", "--trainer.enable_progress_bar", "true", "--progress.bar", "lines",
+                        "--progress.every_s", "0")
+TINY_CATCH_RUN = (*TINY_CATCH_EVALUATED, "--periodic_checkpoint.every_n_epochs", "1")
 TINY_ATARI = TESTS / "training" / "tiny_atari.yaml"
 ABLATE_CONFIGS = TESTS / "ablate"  # jedi.yaml's stand-in variants for `jedi ablate` grids
 

@@ -18,7 +18,9 @@ import torch
 from tools.docs import check_commands as dc
 
 COMMANDS = dc.unique(dc.extract())
-RUN = [t for t in COMMANDS if dc.classify(t) == "run"]
+# The commands neither skipped nor of an unknown kind: known from their text alone, so that collecting this file
+# parses no config (test_every_documented_command_is_run_or_skipped_with_a_reason plans each of them).
+RUN = [t for t in COMMANDS if dc.skip_reason(t) is None and dc.handler(t) is not None]
 GROUPS = ("jedi fit", "jedi evaluate", "jedi dream", "python -m tools.", "jedi report", "jedi ablate")
 JOBS = min(2, len(os.sched_getaffinity(0)))
 
@@ -30,6 +32,7 @@ def group(text: str) -> str:
 def test_every_documented_command_is_run_or_skipped_with_a_reason():
     statuses = {text: dc.classify(text) for text in COMMANDS}
     assert [t for t, s in statuses.items() if s.startswith("unhandled")] == []
+    assert RUN == [t for t, s in statuses.items() if s == "run"]
     assert all(s == "run" or (s.startswith("skip: ") and len(s) > 20) for s in statuses.values())
     assert {group(t) for t in RUN} == set(GROUPS)  # every kind of command is run, not only listed
     # the docs' multi-line commands are joined, their comments stripped
@@ -96,6 +99,7 @@ def run_path(result: dc.Result, path: str) -> Path:
     return Path(result.directory) / path
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("text", RUN)
 def test_the_documented_command_runs_and_writes_its_files(results, text):
     result = results(text)
@@ -186,6 +190,7 @@ def test_every_extra_check_names_a_documented_command():
     ("jedi report --baselines --no-such-flag", "exit 2"),  # a wrong flag
     ("jedi dream runs/Catch-seed1 --ckpt epoch0011", "exit 2"),  # a checkpoint name configs/catch.yaml never writes
 ])
+@pytest.mark.integration
 def test_a_command_that_does_not_run_as_written_fails(runner, results, text, why):
     results("jedi dream runs/Catch-seed1")  # its Catch run, made once for the dream group
     result = runner.run(text)

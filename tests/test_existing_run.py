@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import ONE_THREAD, TINY_CATCH, jedi
+from tests.helpers import ONE_THREAD, TINY_CATCH, TINY_CATCH_EVALUATED, jedi
 
 EVALUATE = ("--episodes", "2", "--num_envs", "2")
 
@@ -51,8 +51,8 @@ def test_overwrite_starts_the_run_over(finished, tiny_catch_run):
     run = finished  # a copy of the shared run: epoch0001.ckpt, epoch0002.ckpt, last.ckpt, scores.json
     (run / "scores_epoch0001.json").write_text("{}")  # an evaluation of a checkpoint the fresh run replaces
     (run / "notes.txt").write_text("mine")
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(run), "--overwrite", "true",
-         "--evaluation.episodes", "2", env=ONE_THREAD)
+    jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_EVALUATED, "--trainer.default_root_dir", str(run),
+         "--overwrite", "true", env=ONE_THREAD)
     assert [p.name for p in (run / "checkpoints").glob("*.ckpt")] == ["last.ckpt"]  # the first run's epochNNNN.ckpt went
     assert json.loads((run / "scores.json").read_text())["env_steps"] == 120
     assert not (run / "scores_epoch0001.json").exists()

@@ -60,6 +60,7 @@ def test_the_checkpoint_loads_with_weights_only_and_rebuilds_the_agent_bit_ident
     assert all(torch.equal(h, g) for h, g in zip(restored["ac"], saved["state"]["ac"], strict=True))
 
 
+@pytest.mark.integration
 def test_a_killed_run_resumed_from_last_collects_exactly_as_many_steps(debug_run, tmp_path):
     run, _ = debug_run
     killed = tmp_path / "killed"
@@ -112,11 +113,11 @@ def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path
     assert not (tmp_path / "run").exists()  # refused before the run directory is created
 
 
-def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing(tmp_path):
+def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing(tmp_path, jedi_main):
     run = tmp_path / "run"
     holder = hold_in_subprocess(run)
     try:
-        done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run), check=False)
+        done = jedi_main("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(run))
     finally:
         holder.kill()
         holder.wait()

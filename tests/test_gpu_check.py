@@ -35,6 +35,7 @@ def dry_run(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.integration
 def test_the_dry_run_writes_every_part_and_the_summary(dry_run):
     for name in ("debug", "epoch", "bench_fp32", "bench_bf16", "summary"):
         assert (dry_run / f"{name}.log").stat().st_size > 0, name

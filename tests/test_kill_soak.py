@@ -25,6 +25,7 @@ def soak(tmp_path_factory) -> tuple[Path, dict]:
     return out, {"status": status, **json.loads((out / "soak.json").read_text())}
 
 
+@pytest.mark.soak
 def test_five_kills_each_land_inside_the_run_and_resume_bit_exact(soak):
     _, result = soak
     points = [k["point"] for k in result["kills"]]
@@ -38,6 +39,7 @@ def test_five_kills_each_land_inside_the_run_and_resume_bit_exact(soak):
     assert result["status"] == 0
 
 
+@pytest.mark.soak
 def test_the_comparison_sees_one_changed_bit_in_a_weight_and_in_a_frame(soak, tmp_path):
     out, _ = soak
     run = tmp_path / "run"

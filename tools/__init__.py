@@ -1,0 +1,1 @@
+"""The checkout's scripts: benchmarks, parity with DIAMOND, faults and soaks, docs checks, run analysis (docs/tools.md)."""

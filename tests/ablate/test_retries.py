@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -17,12 +16,11 @@ from jedi.ablate.command import main
 from jedi.ablate.grid import expand_grid
 from jedi.ablate.ray_launcher import RayOptions
 from jedi.ablate.table import Status
+from tests.helpers import ABLATE_CONFIGS, ROOT, TINY_ATARI, fit_headers
 from tools.faults.ablate_load import fit_pids  # the fits under a path, found through /proc
 
-ROOT = Path(__file__).resolve().parents[2]
-HERE = Path(__file__).parent
-
-TINY = ROOT / "tests" / "training" / "tiny_atari.yaml"  # 90 env steps, then 30 an epoch; seconds an epoch
+HERE = ABLATE_CONFIGS
+TINY = TINY_ATARI  # 90 env steps, then 30 an epoch; seconds an epoch
 # Four epochs (90 + 3 x 30 = 180 env steps, the whole budget): after the first last.ckpt three epochs and the final
 # evaluation are left, so the kill lands mid-run even on a fast machine.
 FIT_ARGS = ["--", "--trainer.max_epochs", "4", "--collector.budget", "180"]
@@ -89,11 +87,7 @@ def test_bad_retries_are_one_line_exit_2(tmp_path, capsys, value, message):
     assert not (tmp_path / "out").exists()
 
 
-def fit_headers(run: Path) -> list[str]:
-    """The lines `jedi ablate` wrote into a cell's fit.log, one per start of its fit (fresh start or resume)."""
-    return [line for line in (run / "fit.log").read_text().splitlines() if line.startswith("== jedi ablate")]
-
-
+@pytest.mark.soak
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
 @pytest.mark.parametrize("retries", [1, 0])
 def test_a_local_cell_whose_fit_is_killed_resumes_from_last_ckpt_with_retries(tmp_path, retries):

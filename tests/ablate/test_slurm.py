@@ -56,6 +56,7 @@ def wait_for(condition, timeout_s: float, what: str) -> None:
         time.sleep(0.5)
 
 
+@pytest.mark.cluster
 def test_a_slurm_sweep_requeues_a_preempted_cell_which_resumes_from_last_ckpt(tmp_path, slurm):
     out = tmp_path / "grid"
     jedi_run, other_run = runs(out)["jedi"], runs(out)["variant_b"]
@@ -87,6 +88,7 @@ def test_a_slurm_sweep_requeues_a_preempted_cell_which_resumes_from_last_ckpt(tm
     assert not squeue(slurm), "a rerun over finished cells submits nothing"
 
 
+@pytest.mark.cluster
 def test_cells_per_gpu_puts_k_cells_in_one_job_with_k_times_the_cpus_and_memory(tmp_path, slurm):
     out = tmp_path / "grid"
     args = ("--launcher", "slurm", "--cells-per-gpu", "2", "--cpus-per-cell", "1", "--mem", "1G",
@@ -106,6 +108,7 @@ def test_cells_per_gpu_puts_k_cells_in_one_job_with_k_times_the_cpus_and_memory(
     assert len(fits) == 2 and all("OMP_NUM_THREADS=1" in header for header in fits)
 
 
+@pytest.mark.cluster
 def test_submitits_local_executor_runs_the_same_jobs_without_slurm(tmp_path):
     pytest.importorskip("submitit")
     out = tmp_path / "grid"

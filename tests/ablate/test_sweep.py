@@ -25,6 +25,7 @@ def assert_rerun_skips(out: Path, *args: str) -> None:
     assert "0 done, 0 failed, 2 skipped(done)" in again.stdout and "Started a local Ray instance" not in again.stderr
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
 def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_cells(tmp_path):
     out = tmp_path / "grid"
@@ -55,6 +56,7 @@ def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_ce
     assert_rerun_skips(out)
 
 
+@pytest.mark.integration
 def test_a_failed_fit_is_named_with_its_log_and_the_exit_status_is_1(tmp_path):
     out = tmp_path / "grid"
     meta = out / "jedi" / "Breakout-seed1" / "replay" / "meta.json"  # a replay of other frames: the fit fails at setup
@@ -80,6 +82,7 @@ def test_a_bad_config_is_refused_before_any_cell_starts(tmp_path, dry_run):
     assert not out.exists()
 
 
+@pytest.mark.cluster
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
 def test_a_ray_sweep_retries_a_lost_workers_cell_from_its_last_checkpoint_then_skips_finished_cells(tmp_path):
     pytest.importorskip("ray")

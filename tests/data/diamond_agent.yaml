@@ -1,5 +1,5 @@
 # The pixel_diffusion sizes of tests/data/diamond_agent.pt, a DIAMOND agent saved by DIAMOND's own code with random
-# weights (tools/diamond_parity.py --record-agent), small enough for a test: `jedi evaluate` loads it.
+# weights (python -m tools.parity.diamond_parity --record-agent), small enough for a test: `jedi evaluate` loads it.
 model:
   method: DIAMOND
   dynamics:

@@ -19,7 +19,7 @@ from jedi.agent.agent import Agent
 from jedi.agent.open_loop import flat_logs, open_loop_report, open_loop_segments, reward_end_scores
 from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
 from jedi.models.dynamics import Dynamics
-from tests.helpers import ONE_THREAD, ROOT, TINY_CATCH, TINY_CATCH_RUN, final_state, jedi
+from tests.helpers import ROOT, final_state
 
 N = 4  # conditioning states
 
@@ -136,12 +136,9 @@ def test_segments_come_from_whole_episodes_that_are_long_enough(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def tiny_runs(tiny_catch_run, tmp_path_factory) -> tuple[Path, Path]:
-    """Two fits of tiny Catch with a checkpoint every epoch, with the diagnostics (the shared run) and without them."""
-    without = tmp_path_factory.mktemp("diagnostics") / "without"
-    jedi("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--trainer.default_root_dir", str(without),
-         "--diagnostics.every_n_epochs", "0", env=ONE_THREAD)
-    return tiny_catch_run, without
+def tiny_runs(tiny_catch_run, plain_tiny_catch_run) -> tuple[Path, Path]:
+    """The shared tiny Catch runs (a checkpoint every epoch, one thread), with the diagnostics and without them."""
+    return tiny_catch_run, plain_tiny_catch_run
 
 
 def test_a_fit_logs_the_diagnostics_every_epoch_and_learns_exactly_what_it_learns_without_them(tiny_runs):
@@ -203,9 +200,10 @@ def test_open_loop_tool_reads_a_periodic_checkpoint_with_the_replay_it_was_saved
         return int(replay_at_checkpoint(run, torch.load(run / "checkpoints" / f"{name}.ckpt", weights_only=True)).lengths.sum())
 
     assert steps("epoch0001") < steps("last")
-    tool = [sys.executable, str(ROOT / "tools" / "open_loop.py"), str(run), "--segments", "4", "--json"]
-    report = json.loads(subprocess.run([*tool, "--ckpt", "epoch0001"], capture_output=True, text=True, check=True).stdout)
+    tool = [sys.executable, "-m", "tools.analysis.open_loop", str(run), "--segments", "4", "--json"]
+    report = json.loads(subprocess.run([*tool, "--ckpt", "epoch0001"], cwd=ROOT, capture_output=True, text=True,
+                                       check=True).stdout)
     (errors,) = [r["latent_error"] for r in report.values()]
     assert len(errors) == 6 and all(e > 0 and math.isfinite(e) for e in errors)
-    missing = subprocess.run([*tool, "--ckpt", "epoch0042"], capture_output=True, text=True)
+    missing = subprocess.run([*tool, "--ckpt", "epoch0042"], cwd=ROOT, capture_output=True, text=True)
     assert missing.returncode != 0 and "epoch0042.ckpt" in missing.stderr.strip().splitlines()[-1]

@@ -12,10 +12,8 @@ import pytest
 import torch
 
 from jedi.run.scores import EVALUATION_COLUMNS, EVALUATIONS_FILE
-from tests.helpers import ONE_THREAD, TINY_CATCH, final_state, jedi
+from tests.helpers import ONE_THREAD, TINY_CATCH, TINY_CATCH_RUN, final_state, jedi
 
-EVAL = ("--evaluation.every_n_epochs", "1", "--evaluation.episodes_during_training", "3")
-LINES = ("--trainer.enable_progress_bar", "true", "--progress.bar", "lines", "--progress.every_s", "0")
 UPDATE_LINE = re.compile(r"^epoch (\d+)/2 \| (D|R|AC) (\d+)/(\d+) \| env ([\d,]+)/120 \| loss (-?[\d.]+) \| "
                          r"[\d.]+ updates/s \| epoch ETA \w+$")
 
@@ -26,21 +24,14 @@ def rows(path: Path) -> list[dict[str, str]]:
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory) -> dict[str, Path]:
-    """tiny Catch fitted 2 epochs: evaluated every epoch (with timed progress lines), not evaluated, and evaluated
-    but stopped after epoch 1 and resumed (one thread each: compared bit for bit)."""
-    root = tmp_path_factory.mktemp("evaluation")
-    out = {name: root / name for name in ("evaluated", "plain", "resumed")}
-    done = jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["evaluated"]), *EVAL, *LINES,
-                env=ONE_THREAD)
-    (out["evaluated"] / "stdout.txt").write_text(done.stdout)
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["plain"]),
-         "--evaluation.every_n_epochs", "0", env=ONE_THREAD)
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["resumed"]), *EVAL,
-         "--trainer.max_epochs", "1", env=ONE_THREAD)
-    jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(out["resumed"]), *EVAL,
-         "--ckpt_path", "last", env=ONE_THREAD)
-    return out
+def runs(tiny_catch_run, plain_tiny_catch_run, tmp_path_factory) -> dict[str, Path]:
+    """tiny Catch fitted 2 epochs: evaluated every epoch (with timed progress lines; the shared run), not evaluated,
+    and evaluated but stopped after epoch 1 and resumed (one thread each: compared bit for bit)."""
+    resumed = tmp_path_factory.mktemp("evaluation") / "resumed"
+    fit = ("fit", "--config", str(TINY_CATCH), *TINY_CATCH_RUN, "--trainer.default_root_dir", str(resumed))
+    jedi(*fit, "--trainer.max_epochs", "1", env=ONE_THREAD)
+    jedi(*fit, "--ckpt_path", "last", env=ONE_THREAD)
+    return {"evaluated": tiny_catch_run, "plain": plain_tiny_catch_run, "resumed": resumed}
 
 
 def test_each_evaluation_is_a_row_of_evaluations_csv_at_the_env_steps_of_its_epoch(runs):
