@@ -1,4 +1,4 @@
-# A JEDI world model of real ALE Breakout in ~23 minutes on one CPU core, for `jedi dream` (docs/dream.md):
+# A JEDI world model of real ALE Breakout on one CPU core, for `jedi dream` (docs/dream.md has its time):
 # random-policy data and the world-model phases only (no actor-critic updates, no evaluation).
 #   jedi fit --config configs/breakout_world_model.yaml
 #   jedi fit --config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml

@@ -1,6 +1,6 @@
 # The pixel_diffusion (DIAMOND) world model at the same wall-clock budget as configs/breakout_world_model.yaml:
 #   jedi fit --config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml
-# Its D updates take 2-2.5x JEDI's on CPU (0.5-0.8 against 1.4-1.8 updates/s on one core): fewer in ~25 minutes.
+# Its D updates cost more than JEDI's on CPU, so it makes fewer of them in that budget (docs/dream.md has the rates).
 trainer:
   default_root_dir: runs/breakout-world-model/PixelDiffusion
 data:

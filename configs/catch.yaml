@@ -2,21 +2,21 @@
 #   jedi fit --config configs/catch.yaml --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 25                  # ~21 min on a 2-core Intel Xeon @ 2.60GHz (docs/catch.md)
+  max_epochs: 25                  # the run's length and its timings: docs/catch.md
   accelerator: auto
   devices: 1
   default_root_dir: null
   log_every_n_steps: 10
 data:
   game: Catch
-  env: {size: 32}                 # Catch's 10x5 board drawn at 32x32 (4x cheaper to encode than 64x64)
+  env: {size: 32}                 # Catch's 10x5 board drawn at 32x32: a quarter of 64x64's pixels to encode
   frame_shape: [32, 32, 3]
   phases:
     dynamics: {batch_size: 16, segment_length: 6, steps_per_epoch: 180, first_epoch_steps: 1500}  # DIAMOND: 400
     reward_end: {batch_size: 16, segment_length: 10, steps_per_epoch: 30, first_epoch_steps: 800, beyond_end: true}
     actor_critic: {batch_size: 32, segment_length: 4, steps_per_epoch: 40, first_epoch_steps: 200}
 model:
-  channels_last: true             # NHWC convs: ~11% faster on CPU
+  channels_last: true             # NHWC convs, faster with oneDNN on CPU (docs/catch.md)
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {frame_size: 32, encoder_channels: [16, 16, 16, 16], encoder_downsample: [true, true, false, false],

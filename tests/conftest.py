@@ -1,4 +1,5 @@
-"""Session-wide runs that many tests read: a debug Breakout fit and a tiny Catch fit, each made once.
+"""Session-wide fixtures: runs that many tests read (a debug Breakout fit, tiny Catch fits), each made once, the
+shipped baselines and the paper's aggregates, and `jedi` commands run in this process.
 
 A test that changes a run works on its own copy (`copy_run`); the others read the shared directory.
 """
@@ -12,6 +13,10 @@ from pathlib import Path
 
 import pytest
 
+from jedi.games import read_data_csv
+from jedi.scoring.io import load_baselines
+from jedi.scoring.scores import MethodScores
+from jedi.scoring.subsets import Split, derive_split
 from tests.helpers import DEBUG, ONE_THREAD, TINY_CATCH, TINY_CATCH_RUN, Done, jedi
 
 
@@ -67,3 +72,21 @@ def jedi_main(capsys):
         return Done(status, out, err)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def baselines() -> dict[str, MethodScores]:
+    """The seven shipped methods by name."""
+    return {m.name: m for m in load_baselines()}
+
+
+@pytest.fixture(scope="session")
+def split() -> Split:
+    """The paper's split, derived by rule."""
+    return derive_split()
+
+
+@pytest.fixture(scope="session")
+def paper_aggregates() -> list[dict[str, str]]:
+    """Rows of paper_aggregates.csv: method, subset, metric, value as printed."""
+    return read_data_csv("paper_aggregates.csv")

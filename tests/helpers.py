@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import subprocess
@@ -27,6 +28,7 @@ TINY_CATCH_EVALUATED = ("--evaluation.every_n_epochs", "1", "--evaluation.episod
                         "--progress.every_s", "0")
 TINY_CATCH_RUN = (*TINY_CATCH_EVALUATED, "--periodic_checkpoint.every_n_epochs", "1")
 TINY_ATARI = TESTS / "training" / "tiny_atari.yaml"
+SHARED_BASELINES = ROOT.parent / "shared" / "baselines"  # the paper's tables beside a development checkout
 ABLATE_CONFIGS = TESTS / "ablate"  # jedi.yaml's stand-in variants for `jedi ablate` grids
 
 # Fits compared bit for bit run on one thread: with two, CPU reductions may sum in another order from run to run
@@ -74,6 +76,15 @@ def hold_in_subprocess(run_dir: Path) -> subprocess.Popen:
     process = subprocess.Popen([sys.executable, "-c", HOLD, str(run_dir)], stdout=subprocess.PIPE, text=True)
     assert process.stdout.readline().strip() == "locked"
     return process
+
+
+def write_csv(path: Path, header: list[str], rows: list[list[object]]) -> Path:
+    """A small CSV file for a test."""
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+    return path
 
 
 def frame(episode: int, t: int = 0) -> np.ndarray:

@@ -4,10 +4,6 @@ compile in ~50 s on 2 cores with an empty inductor cache, ~8 s from the cache)."
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import lightning as L
 import pytest
 import torch
@@ -15,6 +11,7 @@ import torch
 from jedi.agent.agent import Agent
 from jedi.agent.compilation import DEFAULT
 from jedi.models.dynamics import PixelDiffusion
+from tests.helpers import DEBUG, ROOT
 from tests.models.tiny import FRAME, agent_pair, tiny_dynamics
 
 TOLERANCE = {"atol": 1e-5, "rtol": 1e-4}
@@ -73,6 +70,7 @@ def test_a_checkpoint_loads_with_compile_on_and_off(tmp_path, written_with):
         assert all(torch.equal(a, b) for a, b in zip(loaded.state_dict().values(), writer.state_dict().values(), strict=True))
 
 
+@pytest.mark.integration  # the CPU inductor's compile of a forward and backward takes most of a minute
 def test_the_compiled_d_network_computes_what_eager_does_and_its_trained_weights_load_into_eager():
     eager, compiled = agent_pair(compile=True)
     graphs = torch._dynamo.utils.counters["stats"]["unique_graphs"]
@@ -94,13 +92,10 @@ def test_the_compiled_d_network_computes_what_eager_does_and_its_trained_weights
                                **TOLERANCE)
 
 
-def test_jedi_fit_refuses_a_network_the_plugin_lacks_in_one_line_and_writes_nothing(tmp_path):
-    root = Path(__file__).resolve().parents[1]
+def test_jedi_fit_refuses_a_network_the_plugin_lacks_in_one_line_and_writes_nothing(tmp_path, jedi_main):
     run = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "jedi", "fit", "--config", str(root / "configs" / "debug.yaml"),
-                           "--config", str(root / "configs" / "ablations" / "pixel_diffusion.yaml"),
-                           "--model.compile", "[encoder]", "--trainer.default_root_dir", str(run)],
-                          cwd=root, capture_output=True, text=True, timeout=300)
+    done = jedi_main("fit", "--config", str(DEBUG), "--config", str(ROOT / "configs" / "ablations" / "pixel_diffusion.yaml"),
+                     "--model.compile", "[encoder]", "--trainer.default_root_dir", str(run))
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.strip().splitlines() == ["jedi fit: error: model.compile: the dynamics plugin has no encoder network "
                                                 "to compile"]  # that line only

@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from tests.helpers import ONE_THREAD, jedi
@@ -42,6 +43,7 @@ def csv_epochs(run: Path) -> list[int]:
         return sorted({int(float(r["epoch"])) for r in csv.DictReader(f) if r.get("epoch")})
 
 
+@pytest.mark.integration
 def test_a_checkpoint_the_disk_refuses_keeps_the_previous_one_and_the_run_resumes(tmp_path):
     run = tmp_path / "run"
     fit = ("fit", "--config", str(TINY), "--trainer.default_root_dir", str(run))
@@ -59,6 +61,7 @@ def test_a_checkpoint_the_disk_refuses_keeps_the_previous_one_and_the_run_resume
     assert csv_epochs(run) == [0, 1]  # the first epoch's row survived both resumes
 
 
+@pytest.mark.integration
 def test_a_replay_the_disk_cannot_grow_before_any_checkpoint_says_to_start_again_which_works(tmp_path):
     run = tmp_path / "run"
     fit = ("fit", "--config", str(TINY), "--trainer.default_root_dir", str(run), "--trainer.max_epochs", "1")
@@ -78,6 +81,7 @@ SAVE = (f"import resource, sys, torch; resource.setrlimit(resource.RLIMIT_FSIZE,
         "except CheckpointWriteError as e:\n    print(e)")
 
 
+@pytest.mark.integration
 def test_a_refused_checkpoint_says_the_previous_one_is_unchanged_only_where_there_is_one(tmp_path):
     path = tmp_path / "checkpoints" / "last.ckpt"
     for previous in (None, b"the previous checkpoint"):

@@ -80,3 +80,23 @@ def test_imports_stay_below_the_module(path):
 def test_module_basenames_are_unique():
     counts = Counter(path.name for path in modules() if path.name != "__init__.py")
     assert {name for name, n in counts.items() if n > 1} == SHARED_BASENAMES
+
+
+def imports_closure(name: str) -> set[str]:
+    """Every `jedi.*` module that importing module `name` reaches, through the modules it imports (transitively)."""
+    seen, todo = set(), [name]
+    while todo:
+        current = todo.pop()
+        path = PACKAGE.parent.joinpath(*current.split("."))
+        path = path / "__init__.py" if path.is_dir() else path.with_suffix(".py")
+        for imported in jedi_imports(path) - seen:
+            if is_module(imported):
+                seen.add(imported)
+                todo.append(imported)
+    return seen
+
+
+def test_the_world_models_loss_depends_on_neither_the_diagnostics_nor_the_replay():
+    reached = imports_closure("jedi.agent.world_model")
+    assert "jedi.models.dynamics" in reached  # the closure follows imports (a check that can see an arrow)
+    assert not {name for name in reached if name == "jedi.agent.open_loop" or name.startswith("jedi.datamodules")}

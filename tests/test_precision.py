@@ -54,6 +54,7 @@ def bf16_run(tmp_path_factory) -> Path:
     return run
 
 
+@pytest.mark.integration
 def test_every_phase_logs_finite_losses_and_the_resumed_epoch_too(bf16_run):
     assert json.loads((bf16_run / "epochs_first.json").read_text()) == [0, 1]
     losses = epoch_losses(bf16_run)
@@ -66,6 +67,7 @@ def test_every_phase_logs_finite_losses_and_the_resumed_epoch_too(bf16_run):
     assert all(v.dtype == torch.float32 for v in checkpoint["state_dict"].values() if v.is_floating_point())
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("name", ["dtypes_first.json", "dtypes.json"])
 def test_the_fit_computes_convolutions_in_bfloat16_and_losses_heads_in_float32(bf16_run, name):
     seen = json.loads((bf16_run / name).read_text())  # tests/precision_probe.py, in the fit and in the resumed fit

@@ -13,6 +13,7 @@ from jedi.cli.run_config import resolve_run_config
 from tests.helpers import TINY_CATCH, jedi
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(importlib.util.find_spec("wandb") is None, reason="the wandb extra is not installed")
 def test_a_fit_with_wandb_writes_an_offline_run_inside_the_run_directory_and_keeps_tensorboard_and_csv(tmp_path):
     run = tmp_path / "run"

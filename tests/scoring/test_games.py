@@ -7,8 +7,7 @@ import pytest
 
 from jedi.games import UnknownGameError, canonical_game, games
 from jedi.scoring.hns import hns
-
-from .conftest import SHARED_BASELINES
+from tests.helpers import SHARED_BASELINES
 
 
 def test_26_games_with_reference_scores_and_metadata():

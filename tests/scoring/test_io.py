@@ -7,8 +7,7 @@ import pytest
 
 from jedi.scoring.hns import hns
 from jedi.scoring.io import ScoreFileError, group_runs, load_baselines, read_run_dirs, read_score_file
-
-from .conftest import write_csv
+from tests.helpers import write_csv
 
 
 def test_baselines_have_means_for_seven_and_runs_for_six():

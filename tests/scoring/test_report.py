@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from jedi.games import games, read_data_csv
-
-from .conftest import write_csv
+from tests.helpers import write_csv
 
 SUBSET_KEYS = {"mean", "median", "iqm", "optimality_gap", "superhuman", "mean_ci", "median_ci", "iqm_ci",
                "optimality_gap_ci", "n_games", "n_runs", "missing_games"}

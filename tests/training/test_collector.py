@@ -52,6 +52,7 @@ def run_script(root: Path, max_epochs: int, *args: str) -> subprocess.CompletedP
                           text=True, timeout=300, cwd=SCRIPT.parents[2])
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("policy", [[], ["--stateful-policy"]], ids=["random", "stateful_policy"])
 def test_kill_and_resume_keeps_the_exact_budget(tmp_path, policy):
     """With a module policy, it acted in epoch 1 and its seed and state must survive the kill to act the same in 2."""

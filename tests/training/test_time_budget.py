@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from tests.helpers import ONE_THREAD, TINY_CATCH, jedi
 
 
+@pytest.mark.integration
 def test_a_fit_stopped_by_max_time_writes_scores_json_at_the_env_steps_it_reached(tmp_path):
     run = tmp_path / "run"
     jedi("fit", "--config", str(TINY_CATCH), "--trainer.default_root_dir", str(run), "--trainer.max_epochs", "1000",
