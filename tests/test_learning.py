@@ -1,4 +1,4 @@
-"""Something learns, fast enough for the default suite: D's loss falls on a fixed batch, and the actor-critic
+"""Something learns, fast enough for the quick tier: D's loss falls on a fixed batch, and the actor-critic
 learns the rewarded action of a frozen toy world model in imagination."""
 
 from __future__ import annotations

@@ -5,8 +5,7 @@ import pytest
 
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.datamodules.sampling import episode_weights, gather_segments, sample_segments
-
-from .test_replay import fill
+from tests.helpers import fill
 
 
 @pytest.fixture

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +13,9 @@ from PIL import Image
 from jedi.run.scores import EVALUATIONS_FILE, SCORES_FILE, scores_record, write_evaluations, write_json_atomic
 from jedi.scoring.curves import Curve, group_curves, mean_curve, read_curves
 from jedi.scoring.io import ScoreFileError
+from tests.helpers import jedi as jedi_command
 
-from .test_report import jedi
+jedi = partial(jedi_command, check=False, timeout=120)  # the tests read its exit status
 
 
 def write_run(run: Path, method: str, game: str, seed: int, env_steps: list[int], returns: list[float],

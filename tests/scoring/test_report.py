@@ -4,20 +4,19 @@ import json
 import re
 import subprocess
 import sys
+from functools import partial
 
 import numpy as np
 import pytest
 
 from jedi.games import games, read_data_csv
+from tests.helpers import jedi as jedi_command
 from tests.helpers import write_csv
+
+jedi = partial(jedi_command, check=False, timeout=120)  # the `jedi` command as a user runs it; the tests read its status
 
 SUBSET_KEYS = {"mean", "median", "iqm", "optimality_gap", "superhuman", "mean_ci", "median_ci", "iqm_ci",
                "optimality_gap_ci", "n_games", "n_runs", "missing_games"}
-
-
-def jedi(*args: str) -> subprocess.CompletedProcess:
-    """Run the `jedi` command as a user would."""
-    return subprocess.run([sys.executable, "-m", "jedi", *args], capture_output=True, text=True, timeout=120)
 
 
 def _published_json(baselines, tmp_path, method="DIAMOND", stem="DIAMOND-repro"):
