@@ -113,6 +113,15 @@ def test_bad_input_is_a_one_line_error_and_exit_status_2(args, message, tmp_path
     assert not (tmp_path / "run").exists()  # refused before the run directory is created
 
 
+def test_the_refusal_and_its_status_reach_the_shell_through_python_m_jedi(tmp_path):
+    """The cases above run through `main` in this process; this one as a user runs the command."""
+    done = jedi("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), "--data.game", "Breakot",
+                check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip().splitlines()[0].startswith("jedi fit: error: ") and "did you mean 'Breakout'" in done.stderr
+    assert not (tmp_path / "run").exists()
+
+
 def test_a_second_fit_on_a_running_runs_directory_is_refused_and_touches_nothing(tmp_path, jedi_main):
     run = tmp_path / "run"
     holder = hold_in_subprocess(run)
