@@ -302,6 +302,11 @@ def shipped(value: str) -> Path | None:
     return shipped_path(value)
 
 
+# `resolved` swaps sys.stdout for the whole process while it parses: one parse at a time, Runner.report prints only
+# between parses, and Runner.run_all resolves every command before its threads start.
+RESOLVING = threading.Lock()
+
+
 @cache
 def resolved(args: tuple[str, ...], command: str = "fit") -> dict[str, Any]:
     """The config `jedi COMMAND ARGS` runs with, as its `--print_config` prints it: jedi's merging of the configs and
@@ -312,7 +317,7 @@ def resolved(args: tuple[str, ...], command: str = "fit") -> dict[str, Any]:
 
     printed = io.StringIO()
     try:
-        with contextlib.redirect_stdout(printed), contextlib.suppress(SystemExit):  # --print_config exits
+        with RESOLVING, contextlib.redirect_stdout(printed), contextlib.suppress(SystemExit):  # --print_config exits
             make_cli([command, *args, "--print_config"])
     except (ConfigError, ConfigNotFoundError, ValueError) as e:
         raise Unhandled(f"jedi {command} {' '.join(args)}: {e}") from None
@@ -692,6 +697,10 @@ class Runner:
         """Run `commands` (text -> where documented), `jobs` at a time: the fits first, whose runs the others copy."""
         from concurrent.futures import ThreadPoolExecutor
 
+        for text in commands:  # every config parse here, before the threads (see RESOLVING)
+            with contextlib.suppress(Unhandled):
+                for fixture in plan(text, self.tiny_dir).fixtures:
+                    with_tiny(list(fixture.fit_args), self.tiny_dir)
         fits = {t: s for t, s in commands.items() if t.startswith("jedi fit")}
         results: dict[str, Result] = {}
         with ThreadPoolExecutor(max(jobs, 1)) as pool:
@@ -703,8 +712,9 @@ class Runner:
         if self.echo:
             where = ", ".join(result.sources)
             took = f" ({result.seconds:.0f} s)" if result.seconds else ""
-            print(f"documented: {result.text}    [{where}]\n    as run: {result.as_run}\n    status: {result.status}"
-                  f"{took}", flush=True)
+            with RESOLVING:  # never into the stdout a parse has borrowed
+                print(f"documented: {result.text}    [{where}]\n    as run: {result.as_run}\n    status: {result.status}"
+                      f"{took}", flush=True)
         return result
 
 
