@@ -1,10 +1,10 @@
-# JEDI on any Atari100k game on one CPU core, under the Atari100k protocol at reduced sizes and update counts
-# (docs/atari_cpu.md has every choice with its reason, and what it has reached):
+# JEDI on any Atari100k game on one CPU core, under the Atari100k protocol at 20,000 env steps and reduced sizes
+# (docs/atari_cpu.md has every choice with its measured cost and its reason):
 #   OMP_NUM_THREADS=1 jedi fit --config configs/atari_cpu.yaml --data.game KungFuMaster --seed_everything 1
 seed_everything: 1
 trainer:
-  max_epochs: 80                  # 5,000 random steps, then 100 per epoch: 12,900 env steps
-  max_time: "00:01:45:00"         # a guard for slower CPUs: a run stopped here is scored at the steps it reached
+  max_epochs: 151                 # 5,000 random steps, then 100 per epoch: the collector's budget of 20,000 at epoch 151
+  max_time: "00:01:55:00"         # a guard for slower CPUs: a run stopped here is scored at the steps it reached
   accelerator: cpu
   devices: 1
   default_root_dir: null
@@ -19,7 +19,8 @@ model:
   channels_last: true             # NHWC convs: faster on CPU (docs/benchmarks.md)
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
-    init_args: {encoder_channels: [16, 16, 16, 16], channels: [64], cond_dim: 128,
+    init_args: {encoder_stem: 4, encoder_channels: [16, 16, 16], encoder_downsample: [true, false, false],
+                channels: [48], cond_dim: 128,  # E: a 4x4 stride-4 patchify stem, 64 -> 16 -> 8; D: 48 channels
                 diffusion: {sampling_steps: 2, sigma_min: 0.283}}  # 2 calls of D per imagined step, as configs/catch.yaml
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128,
                balance: 0.5}      # the rare reward classes weighted up (the paper: 0, the plain mean)
@@ -33,7 +34,7 @@ model:
     entropy_weight: 0.001
     optim: {lr: 3.0e-4, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
-  budget: 12900
+  budget: 20000
   steps_per_epoch: 100
   first_epoch_min_steps: 5000
   first_epoch_max_steps: 5000
@@ -42,7 +43,7 @@ collector:
 periodic_checkpoint:
   every_n_epochs: 10
 diagnostics:
-  every_n_epochs: 5
+  every_n_epochs: 10
 evaluation:
   episodes: 100
   num_envs: 10

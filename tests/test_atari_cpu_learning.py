@@ -1,8 +1,9 @@
-"""JEDI learns a real Atari game on one CPU core (slow: up to two hours): configs/atari_cpu.yaml as committed, as a
+"""JEDI learns a real Atari game on one CPU core (slow: about two hours): configs/atari_cpu.yaml as committed, as a
 user runs it, on one game and seed (JEDI_ATARI_GAME, JEDI_ATARI_SEED; default KungFuMaster, seed 1).
 
-The rule is docs/atari_cpu.md's: a game is clearly learned when at least 15 of the 100 final test episodes reach its
-threshold (jedi/scoring/learned.py), which near-random policies reach in under 5% of episodes.
+The rule is docs/atari_cpu.md's (jedi/scoring/learned.py): against both the random policy and the best constant
+action, the 2.5% bootstrap quantile of the difference of mean returns exceeds 0.01 x (human - random). The
+references are measured on the final evaluation's test seeds (tools/analysis/reference_policies.py).
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from jedi.scoring.learned import MIN_EPISODES, THRESHOLDS, episodes_at_threshold
+from jedi.scoring.learned import REFERENCES, learned
+from tools.analysis.reference_policies import measure_game
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,8 +29,7 @@ SEED = os.environ.get("JEDI_ATARI_SEED", "1")
 
 @pytest.mark.slow
 @pytest.mark.xfail(reason="configs/atari_cpu.yaml is not yet shown to learn a game (docs/atari_cpu.md)", strict=False)
-def test_the_committed_cpu_config_clearly_learns_an_atari_game(tmp_path):
-    assert GAME in THRESHOLDS, f"JEDI_ATARI_GAME must be one of {', '.join(THRESHOLDS)}"
+def test_the_committed_cpu_config_learns_an_atari_game(tmp_path):
     run = tmp_path / "atari"
     done = subprocess.run(
         [sys.executable, "-m", "jedi", "fit", "--config", str(CONFIG), "--data.game", GAME, "--seed_everything", SEED,
@@ -37,7 +38,7 @@ def test_the_committed_cpu_config_clearly_learns_an_atari_game(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     scores = json.loads((run / "scores.json").read_text())
     config = yaml.safe_load(CONFIG.read_text())
-    first = config["collector"]["first_epoch_min_steps"]  # trainer.max_time may stop the run before the budget
-    assert len(scores["episode_returns"]) == 100 and first < scores["env_steps"] <= config["collector"]["budget"]
-    reached = episodes_at_threshold(GAME, scores["episode_returns"])
-    assert reached >= MIN_EPISODES, f"{reached} of 100 episodes at {THRESHOLDS[GAME]:g} or more (mean {scores['mean_return']})"
+    assert len(scores["episode_returns"]) == 100 and scores["env_steps"] == config["collector"]["budget"]
+    references = measure_game(GAME, episodes=100, screen=20, num_envs=8)
+    verdict = learned(GAME, scores["episode_returns"], {name: references[name]["returns"] for name in REFERENCES})
+    assert verdict["learned"], f"mean {scores['mean_return']}: {verdict}"

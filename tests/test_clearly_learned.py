@@ -1,48 +1,114 @@
-"""The CPU Atari setting's learning rule (jedi/scoring/learned.py), its table (tools/analysis/clearly_learned.py) and
-tools/analysis/reference_policies.py."""
+"""The learning rule (jedi/scoring/learned.py), its per-run table (tools/analysis/clearly_learned.py) and the reference
+policies it compares with (tools/analysis/reference_policies.py)."""
 
 from __future__ import annotations
 
 import json
 
 import numpy as np
+import pytest
 
+from jedi.games import games
 from jedi.scoring import learned
 from jedi.scoring.hns import hns
 from tools.analysis import clearly_learned as cl
 from tools.analysis import reference_policies as rp
 
 
-def test_a_game_is_clearly_learned_from_15_episodes_at_its_threshold():
-    returns = [1200.0] * 15 + [1199.0] * 85  # the threshold itself counts; 1 below does not
-    assert learned.episodes_at_threshold("KungFuMaster", returns) == 15 and learned.clearly_learned("KungFuMaster", returns)
-    assert not learned.clearly_learned("KungFuMaster", [1200.0] * 14 + [0.0] * 86)
-    assert learned.episodes_at_threshold("Boxing", [12, 11.9, -12, 100]) == 2
+def test_the_margin_is_a_hundredth_of_the_human_random_gap_of_the_published_scores():
+    g = games()["KungFuMaster"]
+    assert learned.margin("KungFuMaster") == pytest.approx(0.01 * (g.human - g.random))
+    assert learned.margin("kung_fu_master") == learned.margin("KungFuMaster")
 
 
-def test_a_runs_row_has_its_mean_interval_hns_verdict_and_wall_time(tmp_path):
-    returns = [600.0] * 20 + [0.0] * 80
-    scores = {"method": "JEDI", "game": "RoadRunner", "seed": 2, "env_steps": 12_900, "episode_returns": returns,
+def test_the_lower_bound_of_constant_samples_is_their_difference():
+    assert learned.difference_lower_bound([7.0] * 100, [2.0] * 100) == 5.0
+
+
+def test_the_lower_bound_is_the_normal_one_and_resamples_the_two_samples_independently():
+    rng = np.random.default_rng(1)
+    reference = rng.normal(0.0, 10.0, size=100)
+    run = reference + 5.0  # the same episodes shifted: a paired resampling would give exactly 5
+    bound = learned.difference_lower_bound(run, reference)
+    sd = np.sqrt(np.var(run) / 100 + np.var(reference) / 100)  # the standard error of the difference of means
+    assert bound == pytest.approx(5.0 - 1.96 * sd, abs=0.15 * sd)
+    assert bound == learned.difference_lower_bound(run, reference)  # seeded: the same verdict every time
+
+
+def test_a_run_learns_only_when_it_clears_both_references_by_the_margin():
+    m = learned.margin("KungFuMaster")  # about 225
+    random, constant = [300.0] * 50 + [400.0] * 50, [0.0] * 100
+    above = [350.0 + m + 60.0] * 50 + [350.0 + m + 40.0] * 50  # its mean 350 + m + 50 over random's
+    verdict = learned.learned("KungFuMaster", above, {"random": random, "best_constant": constant})
+    assert verdict["learned"] and min(verdict["lower_bounds"].values()) > m
+    # a constant action as good as the run: not learned, however far it is above random
+    verdict = learned.learned("KungFuMaster", above, {"random": random, "best_constant": above})
+    assert not verdict["learned"] and verdict["lower_bounds"]["best_constant"] < 0 < verdict["lower_bounds"]["random"]
+    # above random, but by less than the margin
+    close = [350.0 + m / 2] * 100
+    assert not learned.learned("KungFuMaster", close, {"random": random, "best_constant": constant})["learned"]
+    with pytest.raises(KeyError, match="best_constant"):
+        learned.learned("KungFuMaster", above, {"random": random})
+
+
+def references(game: str, random: list[float], constant: list[float], action: str = "UPLEFT") -> dict:
+    """A reference file's entry, as reference_policies.py writes it."""
+    return {game: {"random": rp.summary(game, "random", random, 0),
+                   "best_constant": rp.summary(game, f"constant {action}", constant, 0) | {"action": 3}}}
+
+
+def test_a_runs_row_has_its_mean_interval_hns_bounds_verdict_and_wall_time(tmp_path):
+    returns = [1000.0] * 50 + [1100.0] * 50
+    scores = {"method": "JEDI", "game": "RoadRunner", "seed": 2, "env_steps": 20_000, "episode_returns": returns,
               "train_s": 3000.0, "evaluation_s": 600.0}
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "scores.json").write_text(json.dumps(scores))
-    [row] = [cl.run_row(s) for s in cl.find_scores([tmp_path])]
-    assert row["mean_return"] == 120.0 and row["hns"] == hns("RoadRunner", 120.0)
+    refs = references("RoadRunner", [0.0] * 90 + [300.0] * 10, [965.0] * 100)
+    [row] = [cl.run_row(s, refs) for s in cl.find_scores([tmp_path])]
+    assert row["mean_return"] == 1050.0 and row["hns"] == hns("RoadRunner", 1050.0)
     low, high = row["mean_ci"]
-    normal = 2 * 1.96 * 600 * np.sqrt(0.2 * 0.8 / 100)  # the normal interval's width: +-1.96 standard errors
-    assert low < 120.0 < high and abs((high - low) / normal - 1) < 0.15
-    assert (row["at_threshold"], row["clearly_learned"], row["wall_s"]) == (20, True, 3600.0)
+    assert low < 1050.0 < high
+    # 85 above the constant's 965: more than RoadRunner's margin (about 79) on average, but not at the 2.5% quantile
+    assert row["lower_bounds"]["best_constant"] < row["margin"] < 85 and not row["learned"]
+    assert row["wall_s"] == 3600.0
     line = cl.table([row]).splitlines()[-1]
-    assert line.startswith("| JEDI | RoadRunner | 2 | 12,900 | 120.0 [") and line.endswith("| 20 / 100 (>= 500) | yes | 60 min |")
+    assert line.startswith("| JEDI | RoadRunner | 2 | 20,000 | 1050.0 [") and line.endswith("| no | 60 min |")
+    assert "(constant UPLEFT: 965.0)" in line
 
 
-def test_the_best_constant_action_is_the_best_screen_measured_again_on_fresh_episodes(capsys):
-    assert rp.main(["--games", "Pong", "--episodes", "1", "--screen", "1", "--num-envs", "1", "--json"]) == 0
-    result = json.loads(capsys.readouterr().out)["Pong"]
-    screens = result["constant_screen"]
-    assert len(screens) == 6 and result["best_constant"]["policy"] == f"constant {max(screens, key=screens.get)}"
-    assert result["random"]["episodes"] == result["best_constant"]["episodes"] == 1
-    assert -21 <= result["random"]["mean_return"] <= 21
+def test_games_missing_from_the_references_are_measured_once_and_kept(tmp_path, monkeypatch):
+    # measure_game is replaced: a real measurement takes minutes (it is run for real, at 1 episode, below)
+    measured = []
+
+    def fake_measure(game, episodes, screen, num_envs):
+        measured.append((game, episodes))
+        return references(game, [0.0] * episodes, [1.0] * episodes)[game]
+
+    monkeypatch.setattr(cl, "measure_game", fake_measure)
+    path = tmp_path / "refs.json"
+    path.write_text(json.dumps(references("Pong", [-21.0], [-20.0])))
+    refs = cl.load_references(path, ["Boxing", "Pong", "Boxing"], episodes=100)
+    assert measured == [("Boxing", 100)] and set(refs) == {"Pong", "Boxing"}
+    assert set(json.loads(path.read_text())) == {"Pong", "Boxing"}
+    cl.load_references(path, ["Boxing"], episodes=100)
+    assert measured == [("Boxing", 100)]
+
+
+def test_the_best_constant_action_is_the_best_screen_measured_again_on_the_test_episodes(capsys, tmp_path):
+    out = tmp_path / "refs.json"
+    out.write_text(json.dumps({"Boxing": {"kept": True}}))
+    assert rp.main(["--games", "Pong", "--episodes", "2", "--screen", "1", "--num-envs", "2", "--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["Boxing"] == {"kept": True}  # the file's other games are kept
+    pong = result["Pong"]
+    screens = pong["constant_screen"]
+    assert len(screens) == 6 and pong["best_constant"]["policy"] == f"constant {max(screens, key=screens.get)}"
+    for name in ("random", "best_constant"):
+        assert pong[name]["test_seed"] == 0 and len(pong[name]["returns"]) == 2
+        assert all(-21 <= r <= 21 for r in pong[name]["returns"])
+    printed = capsys.readouterr().out
+    returns = ", ".join(f"{r:g}" for r in pong["random"]["returns"])
+    assert f"Pong, random, episodes k = 0..1 (seed 0 + k): {returns}" in printed
 
 
 def test_an_unknown_game_is_one_line_and_exit_2(capsys):

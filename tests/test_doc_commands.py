@@ -26,7 +26,8 @@ JOBS = min(2, len(os.sched_getaffinity(0)))
 
 
 def group(text: str) -> str:
-    return next(g for g in GROUPS if text.startswith(g))
+    command = dc.environment(text)[1]  # after a leading `OMP_NUM_THREADS=1 `
+    return next(g for g in GROUPS if command.startswith(g))
 
 
 def test_every_documented_command_is_run_or_skipped_with_a_reason():
@@ -110,15 +111,17 @@ def test_the_documented_command_runs_and_writes_its_files(results, text):
 
 
 def check_fit(result: dc.Result) -> None:
-    """scores.json names the documented game, seed and method; the run trained its epochs."""
-    words = result.text.split()
+    """scores.json names the documented game, seed and method; the run trained its epochs (the tiny config's, or the
+    documented `--trainer.max_epochs`)."""
+    words = dc.environment(result.text)[1].split()
     run = dc.run_dir(words[2:])
     scores = json.loads(run_path(result, f"{run}/scores.json").read_text())
     config = dc.resolved(tuple(words[2:]))
     assert (scores["game"], scores["seed"]) == (config["data"]["game"], config["seed_everything"])
     assert scores["method"] == (config["model"]["method"] or "JEDI")
     last = torch.load(run_path(result, f"{run}/checkpoints/last.ckpt"), weights_only=True)
-    assert last["epoch"] == (9 if scores["game"] == "Catch" else 1)
+    documented = dc.options(words[2:]).get("--trainer.max_epochs")
+    assert last["epoch"] == (int(documented[0]) - 1 if documented else 9 if scores["game"] == "Catch" else 1)
 
 
 def check_resume(result: dc.Result) -> None:
@@ -163,7 +166,7 @@ def check_grid(result: dc.Result) -> None:
     assert not run_path(result, "runs/ablate/jedi/Breakout-seed2").exists()
 
 
-CHECKS = {t: check_fit for t in RUN if t.startswith("jedi fit") and "--ckpt_path" not in t} | {
+CHECKS = {t: check_fit for t in RUN if group(t) == "jedi fit" and "--ckpt_path" not in t} | {
     "jedi fit --config configs/jedi.yaml --ckpt_path last": check_resume,
     "jedi evaluate --config runs/Pong-seed2/config.yaml --ckpt_path last --episodes 100 --record 4":
         check_evaluate("runs/Pong-seed2"),

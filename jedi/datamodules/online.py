@@ -12,7 +12,7 @@ import torch
 from torch.utils.data import DataLoader, IterableDataset
 
 from jedi.datamodules.phases import IMAGINATION, Phase, check_phases, diamond_phases
-from jedi.datamodules.replay import EpisodeReplay
+from jedi.datamodules.replay import EpisodeReplay, ReplayError, open_recorded
 from jedi.datamodules.sampling import DIAMOND_RECENCY, Segments, sample_segments
 from jedi.games import resolve_game
 
@@ -59,6 +59,8 @@ class OnlineReplayDataModule(L.LightningDataModule):
         game: any of the 26 Atari100k games (case-insensitive), or Catch.
         env: keyword arguments of `jedi.envs.make_env`, e.g. `{frame_skip: [2, 6]}` (the stochastic variant).
         replay_dir: where the replay's files live (default `<trainer.default_root_dir>/replay`).
+        fixed_replay: a recorded dataset (tools/analysis/record_dataset.py's `DIR/train`) the phases sample instead
+            of the run's own replay, read whole and never appended to (`collector.budget` must be 0).
         frame_shape: (height, width, channels) of a stored frame.
         phases: per training phase (`dynamics`, `reward_end`, `actor_critic`, trained in this order): batch size, segment length,
             updates per epoch and in the first epoch, the epochs before the phase starts (default: DIAMOND's).
@@ -72,6 +74,7 @@ class OnlineReplayDataModule(L.LightningDataModule):
         game: str = "Breakout",
         env: dict[str, Any] | None = None,
         replay_dir: str | None = None,
+        fixed_replay: str | None = None,
         frame_shape: tuple[int, int, int] = (64, 64, 3),
         phases: dict[str, Phase] | None = None,
         recency: tuple[float, ...] | None = DIAMOND_RECENCY,
@@ -82,6 +85,7 @@ class OnlineReplayDataModule(L.LightningDataModule):
         self.env = dict(env or {})
         self.seed = seed
         self.replay_dir = replay_dir
+        self.fixed_replay = fixed_replay
         self.frame_shape = tuple(frame_shape)
         self.phases = check_phases(diamond_phases() if phases is None else phases)
         self.recency = recency
@@ -90,6 +94,11 @@ class OnlineReplayDataModule(L.LightningDataModule):
 
     def setup(self, stage: str) -> None:
         """Open (or create) the replay files."""
+        if self.replay is None and self.fixed_replay:
+            self.replay = open_recorded(self.fixed_replay)
+            if self.replay.frame_shape != self.frame_shape:
+                raise ReplayError(f"data.fixed_replay {self.fixed_replay} holds frames of shape {self.replay.frame_shape}, "
+                                  f"data.frame_shape is {self.frame_shape}")
         if self.replay is None:
             directory = Path(self.replay_dir) if self.replay_dir else Path(self.trainer.default_root_dir) / "replay"
             self.replay = EpisodeReplay(directory, self.frame_shape)

@@ -172,6 +172,29 @@ class EpisodeReplay:
         self._open = bool(state["open"])
 
 
+CONTENTS_FILE = "contents.json"  # a recorded dataset's lengths and checksums: its replay's state_dict
+
+
+def write_contents(replay: EpisodeReplay) -> None:
+    """Close a recorded replay: its lengths and checksums in `contents.json`, so `open_recorded` reads it whole."""
+    state = replay.state_dict()
+    (replay.directory / CONTENTS_FILE).write_text(json.dumps(state) + "\n")
+
+
+def open_recorded(directory: Path | str) -> EpisodeReplay:
+    """A recorded replay (tools/analysis/record_dataset.py) with everything `write_contents` saw, checked against its
+    checksums; a directory without `contents.json` is a ReplayError."""
+    directory = Path(directory)
+    for name in ("meta.json", CONTENTS_FILE):
+        if not (directory / name).is_file():
+            raise ReplayError(f"{directory}: not a recorded dataset ({name} not found; tools/analysis/record_dataset.py "
+                              "writes one)")
+    meta = json.loads((directory / "meta.json").read_text())
+    replay = EpisodeReplay(directory, tuple(meta["frame_shape"]))
+    replay.load_state_dict(json.loads((directory / CONTENTS_FILE).read_text()))
+    return replay
+
+
 def replay_at_checkpoint(run: Path, checkpoint: dict[str, Any]) -> EpisodeReplay:
     """The replay of the run in `run` as it stood when `checkpoint` was written."""
     meta = json.loads((Path(run) / "replay" / "meta.json").read_text())

@@ -68,7 +68,8 @@ class Probe(nn.Module):
     def __init__(self, dynamics: Any) -> None:
         super().__init__()
         self.pixels = isinstance(dynamics, PixelDiffusion)
-        self.decoder = None if self.pixels else Decoder(tuple(dynamics.encoder_channels), tuple(dynamics.encoder_downsample))
+        self.decoder = None if self.pixels else Decoder(tuple(dynamics.encoder_channels),
+                                                             tuple(dynamics.encoder_downsample), stem=dynamics.encoder_stem)
 
     def forward(self, states: torch.Tensor) -> torch.Tensor:
         """States (B, *S) -> pixels (B, 3, H, W) in [-1, 1]."""

@@ -11,11 +11,13 @@ from jedi.models.blocks import SmallResBlock, conv3x3, group_norm
 class Decoder(nn.Module):
     """Per level, in reverse order of the encoder: a SmallResBlock, then a nearest 2x upsampling where E pooled.
 
-    The defaults invert E's (32, 32, 32, 16) levels with pools after the first three: 16x8x8 -> 3x64x64.
+    The defaults invert E's (32, 32, 32, 16) levels with pools after the first three: 16x8x8 -> 3x64x64; an E
+    with a patchify `stem` is inverted by a nearest `stem`x upsampling before the output conv.
     """
 
     def __init__(self, encoder_channels: tuple[int, ...] = (32, 32, 32, 16),
-                 encoder_downsample: tuple[bool, ...] = (True, True, True, False), out_channels: int = 3) -> None:
+                 encoder_downsample: tuple[bool, ...] = (True, True, True, False), out_channels: int = 3,
+                 stem: int = 1) -> None:
         super().__init__()
         channels = tuple(reversed(encoder_channels))
         layers: list[nn.Module] = []
@@ -23,6 +25,8 @@ class Decoder(nn.Module):
             layers.append(SmallResBlock(c_in, c_out))
             if up:
                 layers.append(nn.Upsample(scale_factor=2.0, mode="nearest"))
+        if stem > 1:
+            layers.append(nn.Upsample(scale_factor=float(stem), mode="nearest"))
         layers += [group_norm(channels[-1]), nn.SiLU(), conv3x3(channels[-1], out_channels)]
         self.net = nn.Sequential(*layers)
 

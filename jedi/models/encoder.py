@@ -26,6 +26,8 @@ class Encoder(nn.Module):
     """A 3x3 conv to channels[0], then per level one SmallResBlock and, where `downsample`, a 2x max-pool.
 
     The defaults map 3x64x64 pixels in [-1, 1] to 16x8x8 latents; `clamp` is s of C(z) (None: no clamp).
+    `stem` > 1 makes the first layer a patchify conv (kernel = stride = `stem`, as ViT's patch embedding, cf. the
+    Nature CNN's 8x8 stride-4 first conv), so the levels run at 1/stem of the frame's size.
     """
 
     def __init__(
@@ -34,11 +36,15 @@ class Encoder(nn.Module):
         channels: tuple[int, ...] = (32, 32, 32, 16),
         downsample: tuple[bool, ...] = (True, True, True, False),
         clamp: float | None = 3.0,
+        stem: int = 1,
     ) -> None:
         super().__init__()
         if len(channels) != len(downsample):
             raise ValueError(f"channels {channels} and downsample {downsample} need one entry per level")
-        layers: list[nn.Module] = [conv3x3(in_channels, channels[0])]
+        if stem < 1:
+            raise ValueError(f"the encoder's stem stride must be >= 1, got {stem}")
+        first = conv3x3(in_channels, channels[0]) if stem == 1 else nn.Conv2d(in_channels, channels[0], stem, stride=stem)
+        layers: list[nn.Module] = [first]
         for c_in, c_out, down in zip((channels[0], *channels[:-1]), channels, downsample, strict=True):
             layers.append(SmallResBlock(c_in, c_out))
             if down:

@@ -69,7 +69,10 @@ class EnvCollector(L.Callback):
         self._episode_length = 0
 
     def setup(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
-        """Create the training environment."""
+        """Create the training environment; a run on a recorded dataset (`data.fixed_replay`) collects nothing."""
+        if getattr(trainer.datamodule, "fixed_replay", None) and self.budget:
+            raise ValueError(f"collector.budget must be 0 with data.fixed_replay (a recorded dataset is never appended "
+                             f"to), got {self.budget}")
         self._ensure_env()
 
     def _ensure_env(self) -> None:

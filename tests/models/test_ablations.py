@@ -56,6 +56,8 @@ def test_the_decoders_reconstruction_gradient_reaches_the_encoder_in_proportion_
 def test_the_decoder_maps_paper_latents_back_to_64x64_frames():
     d = LatentDiffusionDecoder(4)
     assert d.decoder(torch.zeros(2, 16, 8, 8)).shape == (2, 3, 64, 64)
+    stem = LatentDiffusionDecoder(4, encoder_channels=(16, 16), encoder_downsample=(True, False), encoder_stem=4)
+    assert stem.state_shape == (16, 8, 8) and stem.decoder(torch.zeros(2, 16, 8, 8)).shape == (2, 3, 64, 64)
 
 
 def test_the_mse_predictor_is_deterministic_and_regresses_the_stop_gradient_next_latent():

@@ -20,6 +20,22 @@ def test_encoder_maps_frames_to_16x8x8_latents_inside_the_clamp():
     assert z.abs().max() <= 3.0 and z.abs().max() > 2.9  # float32 tanh saturates to exactly 1
 
 
+def test_a_patchify_stem_sees_each_patch_alone_and_gives_the_same_latent_shape():
+    torch.manual_seed(0)
+    enc = Encoder(channels=(16, 16, 16), downsample=(True, False, False), stem=4)  # 64 / 4 / 2 = 8
+    obs = torch.randint(0, 256, (2, 3, 64, 64), dtype=torch.uint8)
+    assert enc(to_pixels(obs)).shape == (2, 16, 8, 8)
+    stem = enc.net[0]
+    assert (stem.kernel_size, stem.stride, stem.padding) == ((4, 4), (4, 4), (0, 0))
+    x = to_pixels(obs)
+    y = x.clone()
+    y[:, :, :4, :4] = -y[:, :, :4, :4]  # change one 4x4 patch only
+    changed = (stem(x) - stem(y)).abs().sum(1) > 0  # (2, 16, 16) stem outputs that moved
+    assert changed[:, 0, 0].all() and changed.sum() == 2  # exactly its own output position, in each frame
+    with pytest.raises(ValueError, match="stem"):
+        Encoder(stem=0)
+
+
 def test_soft_clamp_is_the_identity_near_zero_and_bounded():
     z = torch.linspace(-0.05, 0.05, 11)
     torch.testing.assert_close(soft_clamp(z, 3.0), z, atol=2e-5, rtol=0)

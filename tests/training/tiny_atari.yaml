@@ -15,7 +15,8 @@ data:
 model:
   dynamics:
     class_path: jedi.models.dynamics.LatentDiffusion
-    init_args: {encoder_channels: [8, 8, 8, 8], channels: [16], cond_dim: 32}
+    init_args: {encoder_stem: 4, encoder_channels: [8, 8, 8], encoder_downsample: [true, false, false], channels: [16],
+                cond_dim: 32}
   reward_end: {channels: 8, depths: [1], cond_dim: 16, lstm_dim: 16}
   actor_critic: {lstm_dim: 16, horizon: 5}
 collector:

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import resource
 import statistics
 import subprocess
@@ -47,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from jedi.agent.compilation import COMPONENTS
+from jedi.training.estimate import ended_at_rate, replay_end_rate
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "configs" / "jedi.yaml"
@@ -144,23 +144,6 @@ def build_variant(variant: str, device: Any, diamond_src: Path | None, networks:
     return agent, optims, make_steps(agent, optims, batches), params(agent)
 
 
-def ended_at_rate(world_model: Any, rate: float) -> None:
-    """Make the imagined rows end at `rate` per step, as a trained R ends them (an untrained R ends many of the
-    rows every step, and each restart encodes real frames): R's termination logits in `world_model.step` become
-    log(1 - rate), log(rate); its rewards and everything else are unchanged."""
-    import torch
-
-    step = world_model.step
-    p = min(max(rate, 1e-12), 1 - 1e-12)  # 0 and 1 as logits of -27.6
-    logits = torch.tensor([math.log1p(-p), math.log(p)])  # (2,) no end, end
-
-    def fixed_end_step(*args: Any, **kwargs: Any) -> Any:
-        z_next, reward_logits, end_logits, r_state = step(*args, **kwargs)
-        return z_next, reward_logits, logits.to(end_logits).expand_as(end_logits), r_state
-
-    world_model.step = fixed_end_step
-
-
 def real_end_rate(source: str, steps: int = 5000) -> float:
     """The end rate of real episodes: terminations per step in a run directory's replay (`source` a path), or in
     `steps` uniformly random steps of the real training env of the game `source` (life loss ends an episode)."""
@@ -171,8 +154,7 @@ def real_end_rate(source: str, steps: int = 5000) -> float:
         from jedi.run.checkpoints import checkpoint_path, load_checkpoint_file
 
         replay = replay_at_checkpoint(Path(source), load_checkpoint_file(checkpoint_path(Path(source), "last")))
-        ends = sum(bool(replay.episode(k)["terminated"][-1]) for k in range(len(replay.lengths)) if replay.lengths[k])
-        return ends / max(int(replay.lengths.sum()), 1)
+        return replay_end_rate(replay)
     from jedi.envs import make_env
 
     env = make_env(source, train=True, seed=0)

@@ -104,6 +104,8 @@ RUN_SOURCES: list[tuple[str, str]] = [
     (r"runs/breakout-world-model/JEDI", "--config configs/breakout_world_model.yaml"),  # docs/dream.md
     (r"runs/breakout-world-model/PixelDiffusion",
      "--config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml"),
+    (r"runs/wm-(\w+)", r"--config configs/atari_cpu.yaml --config configs/atari_cpu_world_model.yaml --data.game \1 "
+                       r"--data.fixed_replay datasets/\1/train --trainer.default_root_dir runs/wm-\1"),  # atari_cpu.md
     (r"runs/(\w+)-seed(\d+)", r"--config configs/jedi.yaml --data.game \1 --seed_everything \2"),  # README, training.md
 ]
 # `--runs runs/` of `jedi report` and `jedi ablate --report` read these runs (one Agent-Optimal and one
@@ -172,7 +174,22 @@ def diamond_agent(path: Path) -> None:
 
 
 # A file a command reads and the docs leave to the reader -> how it is made (in the command's scratch directory).
+def reference_file(path: Path) -> None:
+    """A `reference_policies.py --out` file for the games of REPORT_RUNS (2 episodes of each reference, returns 0)."""
+    from tools.analysis.reference_policies import summary
+
+    games = [re.sub(r"-seed\d+$", "", dest) for _, dest in REPORT_RUNS]
+    write_json(path, {g: {"random": summary(g, "random", [0.0, 0.0], 0),
+                          "best_constant": summary(g, "constant NOOP", [0.0, 0.0], 0) | {"action": 0}} for g in games})
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """`data` as a JSON file."""
+    path.write_text(json.dumps(data))
+
+
 FILE_FIXTURES: dict[str, Callable[[Path], None]] = {
+    "reference_policies.json": reference_file,
     "DIAMOND.json": diamond_json,
     "my_runs.csv": runs_csv,
     "path/to/agent_epoch_01000.pt": diamond_agent,
@@ -379,10 +396,36 @@ def with_tiny(args: list[str], tiny_dir: Path) -> list[str]:
     if at == 0:
         return list(args)
     tiny = tiny_file(tiny_dir, *tiny_kind(args))
-    return [*args[:at], "--config", str(tiny), *args[at:]]
+    fixed = ["--collector.budget", "0"] if "--data.fixed_replay" in args else []  # the tiny file's budget is not 0
+    return [*args[:at], "--config", str(tiny), *args[at:], *fixed]
 
 
 JEDI = [sys.executable, "-m", "jedi"]
+DATASET = re.compile(r"datasets/(\w+)")  # a recorded dataset a command reads: datasets/<Game>[/train|/heldout]
+RECORD = "tools.analysis.record_dataset"
+TINY_RECORD = {"--steps": "60", "--heldout-steps": "60"}  # its documented 20,000 + 14,000 steps
+
+
+def datasets(args: Iterable[str]) -> list[Callable[[Path], None]]:
+    """Writers of the recorded datasets the arguments name (datasets/<Game>/...), each a tiny one of that game."""
+    games = dict.fromkeys(m.group(1) for a in args if (m := DATASET.match(a)))
+
+    def writer(game: str) -> Callable[[Path], None]:
+        def make(directory: Path) -> None:
+            if not (directory / "datasets" / game).exists():
+                from tools.analysis import record_dataset
+
+                with contextlib.redirect_stdout(io.StringIO()):
+                    record_dataset.main([game, str(directory / "datasets" / game), *flat_pairs(TINY_RECORD)])
+        make.fixture_name = f"datasets/{game}"  # type: ignore[attr-defined]
+        return make
+
+    return [writer(game) for game in games]
+
+
+def flat_pairs(values: dict[str, str]) -> list[str]:
+    """{"--a": "1"} -> ["--a", "1"]."""
+    return [w for pair in values.items() for w in pair]
 
 
 def run_fixture(path: str, dest: str | None = None) -> Fixture:
@@ -401,7 +444,7 @@ def plan_fit(args: list[str], tiny_dir: Path) -> Plan:
     """`jedi fit`: the tiny override after the doc's configs; a resume gets its run first (one tiny epoch)."""
     run = run_dir(args)
     ckpt = options(args).get("--ckpt_path")
-    plan = Plan([*JEDI, "fit", *with_tiny(args, tiny_dir)],
+    plan = Plan([*JEDI, "fit", *with_tiny(args, tiny_dir)], files=datasets(args),
                 outputs=[f"{run}/config.yaml", f"{run}/checkpoints/last.ckpt", f"{run}/scores.json"])
     # the periodic checkpoints of the epochs the tiny fit trains, named by the 1-based epoch (README)
     every = resolved(tuple(args))["periodic_checkpoint"]["every_n_epochs"]
@@ -496,11 +539,17 @@ def plan_ablate(args: list[str], tiny_dir: Path) -> Plan:
 def plan_tool(args: list[str], tiny_dir: Path) -> Plan:
     """`python -m tools.<folder>.<script> ...`: the checkout's tool; the run directories it names made first."""
     module, rest = args[1], args[2:]
-    plan = Plan([sys.executable, "-m", module, *rest], env={"PYTHONPATH": str(ROOT)})
+    if module == RECORD:  # it writes its dataset: a small one
+        rest = replace_values(rest, TINY_RECORD)
+    plan = Plan([sys.executable, "-m", module, *rest], env={"PYTHONPATH": str(ROOT)},
+                files=[] if module == RECORD else datasets(rest))
     for a in rest:
-        if a.startswith("runs/") or a == "RUN":
+        if a.rstrip("/") == "runs":  # every run below runs/: the two tiny runs `jedi report --runs runs/` reads
+            plan.fixtures += [run_fixture(src, f"runs/{dest}") for src, dest in REPORT_RUNS]
+        elif a.startswith("runs/") or a == "RUN":
             plan.fixtures.append(run_fixture(a))
     opts = options(rest)
+    plan.files += [input_file(name) for name in opts.get("--references", []) if name in FILE_FIXTURES]
     plan.outputs += opts.get("--png", []) + opts.get("--output", [])
     return plan
 
@@ -515,23 +564,39 @@ HANDLERS: dict[str, Callable[[list[str], Path], Plan]] = {  # command prefix -> 
 }
 
 
+ASSIGNMENT = re.compile(r"^([A-Z_][A-Z0-9_]*)=(\S*)\s+")  # a leading `OMP_NUM_THREADS=1 ` of a command
+
+
+def environment(text: str) -> tuple[dict[str, str], str]:
+    """The leading `NAME=VALUE` assignments of a command and the command after them."""
+    env = {}
+    while m := ASSIGNMENT.match(text):
+        env[m.group(1)] = m.group(2)
+        text = text[m.end():]
+    return env, text
+
+
 def handler(text: str) -> tuple[str, Callable[[list[str], Path], Plan]] | None:
-    """The prefix and handler that runs `text`, or None."""
+    """The prefix and handler that runs `text` (after its leading assignments), or None."""
+    command = environment(text)[1]
     for prefix, fn in HANDLERS.items():
-        if text.startswith(prefix):
+        if command.startswith(prefix):
             return prefix, fn
     return None
 
 
 def plan(text: str, tiny_dir: Path) -> Plan:
-    """How the documented command `text` is run (raises Unhandled)."""
+    """How the documented command `text` is run, its leading assignments in its environment (raises Unhandled)."""
     found = handler(text)
     if found is None:
         raise Unhandled(f"{text}: no handler (HANDLERS) and no skip rule (SKIPS)")
     prefix, fn = found
-    words = shlex.split(text)
+    env, command = environment(text)
+    words = shlex.split(command)
     args = words[2:] if prefix.startswith("jedi ") else words[1:]
-    return fn(args, tiny_dir)
+    p = fn(args, tiny_dir)
+    p.env = p.env | env
+    return p
 
 
 def classify(text: str) -> str:
@@ -644,6 +709,8 @@ class Runner:
     def _fixture_dir(self, fixture: Fixture, key: tuple[tuple[str, ...], int | None]) -> Path:
         if key not in self.cache:
             cwd = self.scratch("fixture " + " ".join(fixture.fit_args))
+            for make in datasets(fixture.fit_args):
+                make(cwd)
             args = with_tiny(list(fixture.fit_args), self.tiny_dir)
             epochs = ["--trainer.max_epochs", str(fixture.epochs)] if fixture.epochs else []
             done = self.call([*JEDI, "fit", *args, *epochs], cwd, cwd / "output.log")

@@ -22,7 +22,7 @@ class LatentDiffusionDecoder(LatentDiffusion):
 
     def __init__(self, *args: Any, reconstruction_weight: float = 1.0, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.decoder = Decoder(self.encoder_channels, self.encoder_downsample)
+        self.decoder = Decoder(self.encoder_channels, self.encoder_downsample, stem=self.encoder_stem)
         self.reconstruction_weight = reconstruction_weight
 
     def reconstruction_loss(self, z: torch.Tensor, obs: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

@@ -23,6 +23,7 @@ class LatentDiffusion(DiffusionDynamics):
     `diffusion.random_switch`, D's own one-step prediction instead of E's latent.
 
     D's network is DIAMOND's UNet at one level without downsampling (`channels`, `depths`, `attention`).
+    `encoder_stem` > 1: E's first layer a patchify conv of that stride (off in the paper's setting: 1, a 3x3 conv).
     Ablation switches: `clamp: null` drops C(z) on E's and D's outputs; `dynamics_grad: false` stops the
     denoising loss at the latents, so E learns from R's loss alone.
     """
@@ -35,6 +36,7 @@ class LatentDiffusion(DiffusionDynamics):
         num_conditioning: int = 4,
         encoder_channels: tuple[int, ...] = (32, 32, 32, 16),
         encoder_downsample: tuple[bool, ...] = (True, True, True, False),
+        encoder_stem: int = 1,
         clamp: float | None = 3.0,
         channels: tuple[int, ...] = (160,),
         depths: tuple[int, ...] = (1,),
@@ -47,8 +49,9 @@ class LatentDiffusion(DiffusionDynamics):
     ) -> None:
         super().__init__(num_conditioning, diffusion)
         self.encoder_channels, self.encoder_downsample = tuple(encoder_channels), tuple(encoder_downsample)
-        self.encoder = Encoder(3, self.encoder_channels, self.encoder_downsample, clamp)
-        down = 2 ** sum(bool(d) for d in encoder_downsample)
+        self.encoder_stem = encoder_stem
+        self.encoder = Encoder(3, self.encoder_channels, self.encoder_downsample, clamp, encoder_stem)
+        down = encoder_stem * 2 ** sum(bool(d) for d in encoder_downsample)
         self.state_shape = (encoder_channels[-1], frame_size // down, frame_size // down)
         self.denoiser = DenoiserNet(num_actions, encoder_channels[-1], num_conditioning, tuple(channels), tuple(depths),
                                     tuple(attention), cond_dim)
