@@ -20,35 +20,38 @@ N = 4  # conditioning states
 REWARDED = (7, 8, 13)  # steps of the one episode with a positive reward
 
 
-def marked_replay(tmp_path) -> EpisodeReplay:
-    """One 20-step episode whose frame t is bright exactly when step t is rewarded (reward 1), dark otherwise."""
+def marked_replay(tmp_path, outcome: bool = False) -> EpisodeReplay:
+    """One 20-step episode whose frame t is bright exactly when step t is rewarded (reward 1), dark otherwise; with
+    `outcome`, frame t + 1 is (the rewarded step's outcome)."""
     replay = EpisodeReplay(tmp_path / "replay", (4, 4, 3))
-    bright = lambda t: np.full((4, 4, 3), 200 if t in REWARDED else 0, dtype=np.uint8)  # noqa: E731
+    shift = 1 if outcome else 0
+    bright = lambda t: np.full((4, 4, 3), 200 if t - shift in REWARDED else 0, dtype=np.uint8)  # noqa: E731
     replay.start_episode(bright(0))
     for t in range(20):
         replay.add_step(0, 1.0 if t in REWARDED else 0.0, t == 19, False, bright(t + 1))
     return replay
 
 
-def seeing_world_model(imagine) -> SimpleNamespace:
+def seeing_world_model(imagine, pair: bool = False) -> SimpleNamespace:
     """A world model whose state is a frame's brightness and whose R calls a bright state rewarded (it reads the
     reward off the state, so the scores test only which step is scored against which reward)."""
 
     def reward_end(z, action, nxt=None):
-        positive = z[..., 0] > 100  # (B, T)
+        positive = (z if nxt is None else nxt)[..., 0] > 100  # (B, T) the pair R reads the step's outcome
         logits = torch.stack([torch.zeros_like(z[..., 0]), torch.ones_like(z[..., 0]), 2.0 * positive], -1) * 10
         return logits, torch.zeros(*z.shape[:2], 2), None
 
     return SimpleNamespace(encode=lambda obs: obs.float().mean(dim=(2, 3, 4))[..., None],  # (B, L, 1)
                            dynamics=SimpleNamespace(num_conditioning=N, imagine_open_loop=imagine),
-                           reward_end=reward_end_module(reward_end))
+                           reward_end=reward_end_module(reward_end, pair))
 
 
-def reward_end_module(fn) -> SimpleNamespace:
+def reward_end_module(fn, pair: bool) -> SimpleNamespace:
     """`fn` as a callable with R's `pair` attribute."""
 
     class R:
-        pair = False
+        def __init__(self) -> None:
+            self.pair = pair
 
         def __call__(self, *args):
             return fn(*args)
@@ -69,6 +72,24 @@ def test_every_window_is_scored_at_the_step_d_drew(tmp_path):
     dark = lambda z, a, g: torch.cat([z[:, :N], torch.zeros_like(z[:, N:])], 1)  # noqa: E731 (D loses the reward)
     blind = rr.reward_recall_by_step(seeing_world_model(dark), replay, steps=5, batch_size=3)
     assert blind["imagined"]["recall"] == [0.0] * 5 and blind["real"]["recall"] == [1.0] * 5
+    z = np.array([200.0 if t in REWARDED else 0.0 for t in range(21)])  # the states: frame t's brightness
+    starts = range(last + 1)
+    copy = [np.mean([(z[s + N - 1] - z[s + N + j - 1]) ** 2 for s in starts]) for j in range(1, 6)]
+    assert perfect["latent_error"] == {"imagined": [0.0] * 5, "copy_last": pytest.approx(copy)}
+    assert blind["latent_error"]["imagined"] == pytest.approx([np.mean([z[s + N + j - 1] ** 2 for s in starts])
+                                                              for j in range(1, 6)])
+
+
+def test_the_pair_r_is_scored_from_d_s_one_step_prediction_on(tmp_path):
+    replay = marked_replay(tmp_path, outcome=True)
+    perfect = rr.reward_recall_by_step(seeing_world_model(lambda z, a, g: z, pair=True), replay, steps=5, batch_size=4)
+    last = 20 - (N + 5)
+    # step j reads the outcome D drew j-th, state s + N + j - 1: the reward of step s + N + j - 2
+    positives = [sum(1 for t in REWARDED if N + j - 2 <= t <= last + N + j - 2) for j in range(1, 6)]
+    assert perfect["real"]["positives"] == positives and perfect["imagined"]["recall"] == [1.0] * 5
+    late = lambda z, a, g: torch.cat([z[:, :N + 1], torch.zeros_like(z[:, N + 1:])], 1)  # noqa: E731 (D's 2nd state on lost)
+    blind = rr.reward_recall_by_step(seeing_world_model(late, pair=True), replay, steps=5, batch_size=3)
+    assert blind["imagined"]["hits"][0] == positives[0] > 0 and blind["imagined"]["recall"][1:] == [0.0] * 4
 
 
 def test_the_gate_holds_imagined_recall_to_a_share_of_the_real_one():

@@ -2,9 +2,13 @@
 
 Every window of `num_conditioning + steps + 1` frames of every episode (`stride` apart) is encoded; D imagines its
 last `steps + 1` states open loop from the real first `num_conditioning` ones under the real actions, and R reads
-the real and the imagined sequence. The prediction at imagined step j (1-based) is R's reward class at the state D
-drew j-th, scored against the real reward of that step: recall = hits / real positive rewards, precision = hits /
-predicted positive rewards. The real-frame figures are R on the encoded real states at the same steps.
+the real and the imagined sequence. The prediction at imagined step j (1-based) is R's reward class for the first
+step whose input holds the state D drew j-th, scored against that step's real reward: R(z_t, a_t) at t = n + j - 1
+(the paper's R reads the state the step starts from), R(z_t, a_t, z_t+1) at t = n + j - 2 (the pair R reads the
+step's outcome: at j = 1 the real last context state and D's one-step prediction). Recall = hits / real positive
+rewards, precision = hits / predicted positive rewards. The real-frame figures are R on the encoded real states at
+the same steps. `latent_error` holds, per imagined step, the mean squared error of D's state against the real
+encoded one and, as the baseline a model of no dynamics reaches, of the last real context state held still.
 """
 
 from __future__ import annotations
@@ -63,16 +67,25 @@ def reward_recall_by_step(world_model: Any, replay: Any, steps: int = 5, stride:
     n = world_model.dynamics.num_conditioning
     length = n + steps + 1
     generator = torch.Generator().manual_seed(seed)
+    first = n - 1 if world_model.reward_end.pair else n  # the step whose R input first holds D's first state
     counts = {source: np.zeros((3, steps)) for source in ("real", "imagined")}  # hits, positives, predicted
+    squared = {name: np.zeros(steps) for name in ("imagined", "copy_last")}  # summed per-window latent MSE
+    windows_seen = 0
     for batch in batches(replay, length, stride, batch_size):
         z = world_model.encode(batch["obs"])  # (B, L, *S)
         z_hat = world_model.dynamics.imagine_open_loop(z, batch["action"], generator)  # (B, L, *S)
-        target = reward_class(batch["reward"][:, n:n + steps]) == POSITIVE  # (B, steps)
+        real_states = z[:, n:n + steps].flatten(2)  # (B, steps, S) the real states D drew 1st..steps-th
+        squared["imagined"] += (z_hat[:, n:n + steps].flatten(2) - real_states).pow(2).mean(2).sum(0).numpy()
+        squared["copy_last"] += (z[:, n - 1:n].flatten(2) - real_states).pow(2).mean(2).sum(0).numpy()
+        windows_seen += z.shape[0]
+        target = reward_class(batch["reward"][:, first:first + steps]) == POSITIVE  # (B, steps)
         for source, states in (("real", z), ("imagined", z_hat)):
             reward_p, _ = reward_end_predictions(world_model, states, batch["action"])  # (B, L - 1, 3)
-            predicted = reward_p[:, n:n + steps].argmax(-1) == POSITIVE  # (B, steps)
+            predicted = reward_p[:, first:first + steps].argmax(-1) == POSITIVE  # (B, steps)
             counts[source] += torch.stack([(predicted & target).sum(0), target.sum(0), predicted.sum(0)]).numpy()
-    return {source: scores(*c) for source, c in counts.items()} | {"steps": steps, "stride": stride}
+    latent_error = {name: (v / max(windows_seen, 1)).tolist() for name, v in squared.items()}
+    return {source: scores(*c) for source, c in counts.items()} | {"latent_error": latent_error, "steps": steps,
+                                                                   "stride": stride}
 
 
 def gate(result: dict[str, Any], min_recall: float = 0.5, ratio: float = 0.7, precision_drop: float = 0.1,

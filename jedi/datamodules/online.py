@@ -112,7 +112,7 @@ class OnlineReplayDataModule(L.LightningDataModule):
         """A batch of the phase's segments (`batch_size`, default the phase's), drawn now from everything collected."""
         p = self.phases[phase]
         segments = sample_segments(self.replay, self.rng, batch_size or p.batch_size, p.segment_length,
-                                   beyond_end=p.beyond_end, recency=self.recency)
+                                   beyond_end=p.beyond_end, recency=self.recency, reward_fraction=p.reward_fraction)
         return segments_to_batch(phase, segments)
 
     def train_dataloader(self) -> DataLoader:

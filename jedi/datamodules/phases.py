@@ -39,6 +39,8 @@ class Phase:
         start_after_epochs: the phase makes no updates in epochs 1..start_after_epochs (DIAMOND's
             `start_after_epochs`, 0 in its configs); `first_epoch_steps` applies to epoch 1 only, so a phase that
             starts later makes `steps_per_epoch` from its first epoch on, as in DIAMOND.
+        reward_fraction: the share of each batch drawn among the steps with a non-zero reward, each segment
+            ending at its step's outcome frame (0: DIAMOND's uniform draw only; `jedi.datamodules.sampling`).
     """
 
     batch_size: int = 32
@@ -47,6 +49,11 @@ class Phase:
     first_epoch_steps: int = 10_000
     beyond_end: bool = False
     start_after_epochs: int = 0
+    reward_fraction: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.reward_fraction <= 1.0:
+            raise PhaseError(f"data.phases: reward_fraction is a share of the batch in [0, 1], got {self.reward_fraction}")
 
     def steps_in_epoch(self, epoch: int) -> int:
         """Updates in the 1-based `epoch`: none until `start_after_epochs` have passed, then DIAMOND's counts."""

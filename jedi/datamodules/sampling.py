@@ -54,8 +54,12 @@ def sample_segments(
     *,
     beyond_end: bool = False,
     recency: tuple[float, ...] | None = DIAMOND_RECENCY,
+    reward_fraction: float = 0.0,
 ) -> Segments:
     """A batch of segments, each containing a uniformly drawn step of a recency-weighted episode.
+
+    With `reward_fraction` > 0, that share of the batch (rounded) is drawn instead among the steps with a non-zero
+    reward, uniformly, each segment ending at its step's outcome frame (`rewarded_segments`); the rest as above.
 
     The segment's position around that step is uniform; with `beyond_end` it may run past the episode's
     last step (padding after the end, the final observation included where the episode has one), else it ends
@@ -63,8 +67,37 @@ def sample_segments(
     (padding only before the start): DIAMOND's `BatchSampler` with and without `can_sample_beyond_end`, whose
     episodes hold the observations of their steps and keep the final one aside.
     """
-    episodes, start = draw_segments(replay.lengths, rng, batch_size, length, beyond_end=beyond_end, recency=recency)
+    rewarded = int(round(reward_fraction * batch_size))
+    episodes, start = draw_segments(replay.lengths, rng, batch_size - rewarded, length, beyond_end=beyond_end,
+                                    recency=recency)
+    if rewarded:
+        around = rewarded_segments(replay, rng, rewarded, length, beyond_end=beyond_end)
+        if around is not None:
+            episodes, start = np.concatenate([episodes, around[0]]), np.concatenate([start, around[1]])
+        else:  # no rewarded step yet: the whole batch as usual
+            more = draw_segments(replay.lengths, rng, rewarded, length, beyond_end=beyond_end, recency=recency)
+            episodes, start = np.concatenate([episodes, more[0]]), np.concatenate([start, more[1]])
     return gather_segments(replay, episodes, start, length)
+
+
+def rewarded_segments(replay: EpisodeReplay, rng: np.random.Generator, count: int, length: int, *,
+                      beyond_end: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
+    """`count` segments at uniformly drawn steps with a non-zero reward, each ending at its step's outcome frame
+    (the step is the segment's last): episode ids (count,) and first observation indices (count,); None where
+    no step qualifies. Without `beyond_end` a reward on an episode's last step does not qualify (its outcome is
+    the final observation, which such segments never hold)."""
+    lengths, step_starts = replay.lengths, replay.step_starts  # (E,), (E,)
+    rewards = replay.steps["reward"].read(np.arange(replay.n_steps))  # (N,)
+    steps = np.flatnonzero(rewards != 0)  # (K,) global step indices
+    episodes = np.searchsorted(step_starts, steps, side="right") - 1  # (K,)
+    t = steps - step_starts[episodes]  # (K,) step within its episode
+    if not beyond_end:
+        keep = t + 1 <= lengths[episodes] - 1
+        episodes, t = episodes[keep], t[keep]
+    if len(t) == 0:
+        return None
+    pick = rng.integers(0, len(t), size=count)  # (count,)
+    return episodes[pick], t[pick] + 2 - length  # the outcome frame t + 1 at position length - 1
 
 
 def draw_segments(lengths: np.ndarray, rng: np.random.Generator, batch_size: int, length: int, *, beyond_end: bool = False,

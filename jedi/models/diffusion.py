@@ -118,6 +118,9 @@ class Sampler:
     form: SamplerForm = "diamond"
 
     def __post_init__(self) -> None:
+        if self.num_steps < 1 or not 0 < self.sigma_min < self.sigma_max:
+            raise ValueError(f"the sampler needs num_steps >= 1 and 0 < sigma_min < sigma_max, got {self.num_steps}, "
+                             f"{self.sigma_min}, {self.sigma_max}")
         if self.order not in (1, 2):
             raise ValueError(f"order must be 1 (Euler) or 2 (Heun), got {self.order}")
         if self.form not in ("diamond", "edm"):

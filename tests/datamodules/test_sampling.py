@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
+from jedi.datamodules.phases import Phase, PhaseError
 from jedi.datamodules.replay import EpisodeReplay
-from jedi.datamodules.sampling import episode_weights, gather_segments, sample_segments
-from tests.helpers import fill
+from jedi.datamodules.sampling import draw_segments, episode_weights, gather_segments, sample_segments
+from tests.helpers import fill, frame
 
 
 @pytest.fixture
@@ -87,3 +88,43 @@ def test_seeded_sampling_is_deterministic(replay):
 def test_empty_replay_cannot_be_sampled(tmp_path):
     with pytest.raises(ValueError, match="no step"):
         sample_segments(EpisodeReplay(tmp_path), np.random.default_rng(0), 2, 3)
+
+
+def sparse_replay(tmp_path, rewarded: dict[int, set[int]], lengths: list[int]) -> EpisodeReplay:
+    """Episodes of the given lengths with reward 1 exactly at the steps `rewarded[episode]`; frame (e, t) marks them."""
+    r = EpisodeReplay(tmp_path / "sparse")
+    for e, length in enumerate(lengths):
+        r.start_episode(frame(e))
+        for t in range(length):
+            r.add_step(0, 1.0 if t in rewarded.get(e, set()) else 0.0, t == length - 1, False, frame(e, t + 1))
+    return r
+
+
+@pytest.mark.parametrize("beyond_end", [False, True])
+def test_rewarded_segments_end_at_a_rewarded_step_s_outcome(tmp_path, beyond_end):
+    rewarded = {0: {2}, 2: {0, 9}, 3: {6}}  # episode 3's reward is on its last step
+    r = sparse_replay(tmp_path, rewarded, [6, 8, 10, 7])
+    s = sample_segments(r, np.random.default_rng(3), 400, 5, beyond_end=beyond_end, reward_fraction=1.0)
+    assert s.reward.shape == (400, 5) and (s.reward[:, -2] == 1.0).all()  # the rewarded step is the last step
+    assert s.mask_obs[:, -1].all()  # its outcome frame is the segment's last frame
+    episode, step = s.obs[:, -2, 0, 0, 0] - 1, s.obs[:, -2, 0, 0, 1]  # frame(e, t) holds e + 1 and t
+    drawn = set(zip(episode.tolist(), step.tolist(), strict=True))
+    expected = {(e, t) for e, steps in rewarded.items() for t in steps}
+    if not beyond_end:
+        expected -= {(2, 9), (3, 6)}  # their outcomes are final observations, never in such a segment
+        assert not (s.mask_obs & ~s.mask_step).any()
+    assert drawn == expected  # every qualifying rewarded step, and only those, uniformly drawn below
+
+
+def test_a_reward_fraction_mixes_the_batch_and_falls_back_without_rewards(tmp_path):
+    r = sparse_replay(tmp_path, {1: {3}}, [6, 8])
+    s = sample_segments(r, np.random.default_rng(0), 10, 4, reward_fraction=0.3)
+    assert (s.reward[-3:, -2] == 1.0).all()  # 3 of 10 around the reward
+    plain = sparse_replay(tmp_path / "plain", {}, [6, 8])
+    a = sample_segments(plain, np.random.default_rng(5), 10, 4, reward_fraction=0.5)
+    assert a.obs.shape == (10, 4, *plain.frame_shape) and a.mask_step.any(1).all()
+    b = sample_segments(plain, np.random.default_rng(5), 10, 4)  # reward_fraction 0 draws as before
+    c = gather_segments(plain, *draw_segments(plain.lengths, np.random.default_rng(5), 10, 4), 4)
+    np.testing.assert_array_equal(b.obs, c.obs)
+    with pytest.raises(PhaseError, match="reward_fraction"):
+        Phase(reward_fraction=1.5)

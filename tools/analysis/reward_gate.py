@@ -3,14 +3,18 @@ and on each of D's imagined steps 1..5 from real contexts (`jedi.agent.reward_re
 
     python -m tools.analysis.reward_gate runs/wm-Boxing --heldout datasets/Boxing/heldout
     python -m tools.analysis.reward_gate runs/wm-Boxing --heldout datasets/Boxing/heldout --stride 2 --json
+    python -m tools.analysis.reward_gate runs/wm-Boxing --heldout datasets/Boxing/heldout --sampling-steps 3 --sigma-min 0.002
 
 The gate: at least 200 positive rewards at each step; recall on real frames >= 0.5; on every imagined step >= 0.7x
-that, at a precision no more than 0.1 below the real frames'. Loads `checkpoints/<--ckpt>.ckpt` (weights_only).
+that, at a precision no more than 0.1 below the real frames'. Beside it, per step, the latent mean squared error of
+D's state and of the last real context state held still (what a model without dynamics scores). Loads
+`checkpoints/<--ckpt>.ckpt` (weights_only).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
@@ -25,11 +29,13 @@ from jedi.run.checkpoints import checkpoint_path
 
 def table(result: dict, verdict: dict) -> str:
     """Per imagined step: positives, recall and precision on real and on imagined states; then the gate."""
-    lines = ["| imagined step | positive rewards | recall real / imagined | precision real / imagined |", "|---|---|---|---|"]
-    real, imagined = result["real"], result["imagined"]
+    lines = ["| imagined step | positive rewards | recall real / imagined | precision real / imagined "
+             "| latent MSE: D / last context state held |", "|---|---|---|---|---|"]
+    real, imagined, error = result["real"], result["imagined"], result["latent_error"]
     for j in range(result["steps"]):
         lines.append(f"| {j + 1} | {real['positives'][j]:.0f} | {real['recall'][j]:.2f} / {imagined['recall'][j]:.2f} "
-                     f"| {real['precision'][j]:.2f} / {imagined['precision'][j]:.2f} |")
+                     f"| {real['precision'][j]:.2f} / {imagined['precision'][j]:.2f} "
+                     f"| {error['imagined'][j]:.4f} / {error['copy_last'][j]:.4f} |")
     checks = ", ".join(f"{name} {'ok' if ok else 'FAILED'}" for name, ok in verdict["checks"].items())
     lines += ["", f"real recall {verdict['real_recall']:.2f}, real precision {verdict['real_precision']:.2f}: {checks}; "
                   f"gate {'passed' if verdict['passed'] else 'failed'}"]
@@ -44,6 +50,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=5, help="imagined steps scored")
     p.add_argument("--stride", type=int, default=1, help="steps between the starts of two windows")
     p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints by name, or a path (default last)")
+    p.add_argument("--sampling-steps", type=int, help="D's sampling steps instead of the checkpoint's (no retraining)")
+    p.add_argument("--sigma-min", type=float, help="the sampler's last non-zero sigma instead of the checkpoint's")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args(argv)
     set_cpu_threads()
@@ -57,6 +65,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"reward_gate: error: {err}", file=sys.stderr)
         return 2
     agent = Agent.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True).eval()
+    dynamics = agent.world_model.dynamics
+    changes = {k: v for k, v in (("num_steps", a.sampling_steps), ("sigma_min", a.sigma_min)) if v is not None}
+    try:
+        dynamics.sampler = dataclasses.replace(dynamics.sampler, **changes)
+    except ValueError as err:
+        print(f"reward_gate: error: {err}", file=sys.stderr)
+        return 2
     result = reward_recall_by_step(agent.world_model, replay, a.steps, a.stride)
     verdict = gate(result)
     print(json.dumps(result | verdict, indent=1) if a.json else table(result, verdict))
