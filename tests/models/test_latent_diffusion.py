@@ -140,3 +140,57 @@ def test_state_shape_follows_the_encoder():
 def test_the_random_switch_is_a_probability(p):
     with pytest.raises(ValueError, match="random_switch is a probability"):
         DiffusionConfig(random_switch=p)
+
+
+def same_weights(reference, **diffusion) -> object:
+    """A tiny dynamics with `reference`'s weights and its diffusion settings changed by `diffusion`."""
+    other = tiny_dynamics(clamp=None, diffusion=DiffusionConfig(**diffusion))
+    other.load_state_dict(reference.state_dict())
+    return other
+
+
+def term_and_sample(dynamics, z_cond, actions, z_target, seed: int = 0) -> tuple:
+    """One loss term's loss and prediction, and one imagined step, under fixed seeds."""
+    torch.manual_seed(seed)
+    loss, x_hat = dynamics.term(z_cond, actions, z_target, torch.ones(z_cond.shape[0], dtype=torch.bool))
+    sample = dynamics.imagine_step(z_cond, actions, torch.Generator().manual_seed(seed))
+    return loss, x_hat, sample
+
+
+def test_state_scale_is_d_on_rescaled_states():
+    torch.manual_seed(1)
+    plain = tiny_dynamics(clamp=None)
+    randomize_output_layer(plain)
+    scaled = same_weights(plain, state_scale=0.25)
+    z_cond, z_target = torch.randn(3, 4, 4, 8, 8), torch.randn(3, 4, 8, 8)
+    actions = torch.randint(0, 3, (3, 4))
+    loss, x_hat, sample = term_and_sample(plain, z_cond, actions, z_target)
+    loss_s, x_hat_s, sample_s = term_and_sample(scaled, 0.25 * z_cond, actions, 0.25 * z_target)
+    torch.testing.assert_close(loss_s, loss)  # the same problem in D's units
+    torch.testing.assert_close(x_hat_s, 0.25 * x_hat)
+    torch.testing.assert_close(sample_s, 0.25 * sample)
+
+
+def test_a_residual_d_draws_the_change_from_the_newest_conditioning_state():
+    torch.manual_seed(2)
+    plain = tiny_dynamics(clamp=None)
+    randomize_output_layer(plain)
+    residual = same_weights(plain, residual=True)
+    z_cond, z_target = torch.randn(3, 4, 4, 8, 8), torch.randn(3, 4, 8, 8)
+    actions = torch.randint(0, 3, (3, 4))
+    last = z_cond[:, -1]  # (B, 4, 8, 8)
+    loss, x_hat, sample = term_and_sample(plain, z_cond, actions, z_target - last)
+    loss_r, x_hat_r, sample_r = term_and_sample(residual, z_cond, actions, z_target)
+    torch.testing.assert_close(loss_r, loss)  # the target is the change
+    torch.testing.assert_close(x_hat_r, last + x_hat)
+    torch.testing.assert_close(sample_r, last + sample)
+
+
+def test_a_residual_d_keeps_its_states_inside_the_clamp():
+    dynamics = tiny_dynamics(clamp=1.0, diffusion=DiffusionConfig(residual=True, state_scale=0.1))
+    randomize_output_layer(dynamics, scale=5.0)
+    z_cond = torch.full((2, 4, 4, 8, 8), 0.99)
+    sample = dynamics.imagine_step(z_cond, torch.zeros(2, 4, dtype=torch.long), torch.Generator().manual_seed(0))
+    assert sample.abs().max() < 1.0 and (sample != 0.99).any()
+    with pytest.raises(ValueError, match="state_scale"):
+        DiffusionConfig(state_scale=0.0)

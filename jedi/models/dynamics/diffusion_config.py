@@ -29,10 +29,14 @@ class DiffusionConfig:
     s_churn: float = 0.0  # EDM's S_churn (1 for the stochastic variants)
     random_switch: float = 0.5  # probability that the next term conditions on D's one-step prediction
     sampler_form: SamplerForm = "diamond"  # DIAMOND's sampler (N(0, 1) start, churn calls D at sigma); `edm`: the textbook
+    state_scale: float = 1.0  # D sees and draws states / state_scale (Stable Diffusion's latent scale factor)
+    residual: bool = False  # D draws the change from the newest conditioning state, not the state
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.random_switch <= 1.0:
             raise ValueError(f"random_switch is a probability, got {self.random_switch}")
+        if not self.state_scale > 0:
+            raise ValueError(f"state_scale must be positive, got {self.state_scale}")
 
     def precond(self) -> EDMPrecond:
         """EDM's preconditioning (c_skip, c_out, c_in, c_noise) at `sigma_data`."""
