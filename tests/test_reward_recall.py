@@ -42,8 +42,21 @@ def seeing_world_model(imagine, pair: bool = False) -> SimpleNamespace:
         return logits, torch.zeros(*z.shape[:2], 2), None
 
     return SimpleNamespace(encode=lambda obs: obs.float().mean(dim=(2, 3, 4))[..., None],  # (B, L, 1)
-                           dynamics=SimpleNamespace(num_conditioning=N, imagine_open_loop=imagine),
+                           dynamics=SimpleNamespace(num_conditioning=N, imagine_open_loop=imagine,
+                                                    imagine_step=action_moved),
                            reward_end=reward_end_module(reward_end, pair))
+
+
+def action_moved(history: torch.Tensor, actions: torch.Tensor, generator=None) -> torch.Tensor:
+    """A D whose next state (B, 1) is the last state moved by the last action."""
+    return history[:, -1] + actions[:, -1:].float()
+
+
+def test_the_action_effect_is_how_far_the_last_action_moves_d_s_prediction():
+    dynamics = SimpleNamespace(imagine_step=action_moved)
+    actions = torch.tensor([[0, 1], [2, 3], [0, 0]])  # last actions 1, 3, 0; each window gets the one before's
+    effect = rr.one_step_action_effect(dynamics, torch.zeros(3, 2, 1), actions, seed=0)
+    assert effect.tolist() == [(1 - 0) ** 2, (3 - 1) ** 2, (0 - 3) ** 2]
 
 
 def reward_end_module(fn, pair: bool) -> SimpleNamespace:
@@ -76,6 +89,7 @@ def test_every_window_is_scored_at_the_step_d_drew(tmp_path):
     starts = range(last + 1)
     copy = [np.mean([(z[s + N - 1] - z[s + N + j - 1]) ** 2 for s in starts]) for j in range(1, 6)]
     assert perfect["latent_error"] == {"imagined": [0.0] * 5, "copy_last": pytest.approx(copy)}
+    assert perfect["action_effect"] == 0.0  # the episode's actions are all 0
     assert blind["latent_error"]["imagined"] == pytest.approx([np.mean([z[s + N + j - 1] ** 2 for s in starts])
                                                               for j in range(1, 6)])
 

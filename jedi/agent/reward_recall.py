@@ -8,7 +8,8 @@ step whose input holds the state D drew j-th, scored against that step's real re
 step's outcome: at j = 1 the real last context state and D's one-step prediction). Recall = hits / real positive
 rewards, precision = hits / predicted positive rewards. The real-frame figures are R on the encoded real states at
 the same steps. `latent_error` holds, per imagined step, the mean squared error of D's state against the real
-encoded one and, as the baseline a model of no dynamics reaches, of the last real context state held still.
+encoded one and, as the baseline a model of no dynamics reaches, of the last real context state held still;
+`action_effect` the latent MSE between D's one-step predictions under the real and another window's last action.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ def reward_recall_by_step(world_model: Any, replay: Any, steps: int = 5, stride:
     first = n - 1 if world_model.reward_end.pair else n  # the step whose R input first holds D's first state
     counts = {source: np.zeros((3, steps)) for source in ("real", "imagined")}  # hits, positives, predicted
     squared = {name: np.zeros(steps) for name in ("imagined", "copy_last")}  # summed per-window latent MSE
-    windows_seen = 0
+    windows_seen, action_effect = 0, 0.0
     for batch in batches(replay, length, stride, batch_size):
         z = world_model.encode(batch["obs"])  # (B, L, *S)
         z_hat = world_model.dynamics.imagine_open_loop(z, batch["action"], generator)  # (B, L, *S)
@@ -78,14 +79,27 @@ def reward_recall_by_step(world_model: Any, replay: Any, steps: int = 5, stride:
         squared["imagined"] += (z_hat[:, n:n + steps].flatten(2) - real_states).pow(2).mean(2).sum(0).numpy()
         squared["copy_last"] += (z[:, n - 1:n].flatten(2) - real_states).pow(2).mean(2).sum(0).numpy()
         windows_seen += z.shape[0]
+        action_effect += float(one_step_action_effect(world_model.dynamics, z[:, :n], batch["action"][:, :n], seed).sum())
         target = reward_class(batch["reward"][:, first:first + steps]) == POSITIVE  # (B, steps)
         for source, states in (("real", z), ("imagined", z_hat)):
             reward_p, _ = reward_end_predictions(world_model, states, batch["action"])  # (B, L - 1, 3)
             predicted = reward_p[:, first:first + steps].argmax(-1) == POSITIVE  # (B, steps)
             counts[source] += torch.stack([(predicted & target).sum(0), target.sum(0), predicted.sum(0)]).numpy()
     latent_error = {name: (v / max(windows_seen, 1)).tolist() for name, v in squared.items()}
-    return {source: scores(*c) for source, c in counts.items()} | {"latent_error": latent_error, "steps": steps,
-                                                                   "stride": stride}
+    return {source: scores(*c) for source, c in counts.items()} | {
+        "latent_error": latent_error, "action_effect": action_effect / max(windows_seen, 1), "steps": steps,
+        "stride": stride}
+
+
+def one_step_action_effect(dynamics: Any, z_cond: torch.Tensor, actions: torch.Tensor, seed: int) -> torch.Tensor:
+    """Per window (B,), the latent MSE between D's one-step predictions from real states (B, n, *S) under the real
+    actions (B, n) and under the last action taken from another window of the batch (the same noise): how much
+    the state D draws depends on the action."""
+    permuted = actions.clone()
+    permuted[:, -1] = actions[torch.roll(torch.arange(len(actions)), 1), -1]  # (B,) another window's last action
+    real = dynamics.imagine_step(z_cond, actions, torch.Generator().manual_seed(seed))  # (B, *S)
+    other = dynamics.imagine_step(z_cond, permuted, torch.Generator().manual_seed(seed))  # (B, *S)
+    return (real - other).flatten(1).pow(2).mean(1)
 
 
 def gate(result: dict[str, Any], min_recall: float = 0.5, ratio: float = 0.7, precision_drop: float = 0.1,

@@ -181,3 +181,9 @@ def test_the_euler_slope_divides_by_sigma_hat():
         x = x + torch.randn(x.shape, generator=g) * (s_hat**2 - s**2) ** 0.5
         torch.testing.assert_close(seen[k], x)
         x = x * s_next / s_hat
+
+
+@pytest.mark.parametrize("args", [{"num_steps": 0}, {"sigma_min": 0.0}, {"sigma_min": 6.0, "sigma_max": 5.0}])
+def test_a_sampler_without_a_schedule_is_refused_when_built(args):
+    with pytest.raises(ValueError, match="num_steps >= 1 and 0 < sigma_min < sigma_max"):
+        Sampler(**args)

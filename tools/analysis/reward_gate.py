@@ -7,7 +7,8 @@ and on each of D's imagined steps 1..5 from real contexts (`jedi.agent.reward_re
 
 The gate: at least 200 positive rewards at each step; recall on real frames >= 0.5; on every imagined step >= 0.7x
 that, at a precision no more than 0.1 below the real frames'. Beside it, per step, the latent mean squared error of
-D's state and of the last real context state held still (what a model without dynamics scores). Loads
+D's state and of the last real context state held still (what a model without dynamics scores), and how far D's
+one-step prediction moves when the last action is another window's. Loads
 `checkpoints/<--ckpt>.ckpt` (weights_only).
 """
 
@@ -36,6 +37,8 @@ def table(result: dict, verdict: dict) -> str:
         lines.append(f"| {j + 1} | {real['positives'][j]:.0f} | {real['recall'][j]:.2f} / {imagined['recall'][j]:.2f} "
                      f"| {real['precision'][j]:.2f} / {imagined['precision'][j]:.2f} "
                      f"| {error['imagined'][j]:.4f} / {error['copy_last'][j]:.4f} |")
+    lines += ["", f"D's one-step prediction under another window's last action moves by a latent MSE of "
+                  f"{result['action_effect']:.5f} (the last context state held: {error['copy_last'][0]:.5f})"]
     checks = ", ".join(f"{name} {'ok' if ok else 'FAILED'}" for name, ok in verdict["checks"].items())
     lines += ["", f"real recall {verdict['real_recall']:.2f}, real precision {verdict['real_precision']:.2f}: {checks}; "
                   f"gate {'passed' if verdict['passed'] else 'failed'}"]
