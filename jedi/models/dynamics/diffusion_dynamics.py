@@ -61,8 +61,6 @@ class DiffusionDynamics(Dynamics):
 
     def clamped(self, y: torch.Tensor, x_cond: torch.Tensor) -> torch.Tensor:
         """A denoised estimate (B, *S) in D's units with its state mapped into the states' range (`clamp_output`)."""
-        if not self.residual and self.state_scale == 1.0:
-            return self.clamp_output(y)
         return self.to_diffusion(self.clamp_output(self.from_diffusion(y, x_cond)), x_cond)
 
     @abstractmethod
