@@ -194,3 +194,33 @@ def test_a_residual_d_keeps_its_states_inside_the_clamp():
     assert sample.abs().max() < 1.0 and (sample != 0.99).any()
     with pytest.raises(ValueError, match="state_scale"):
         DiffusionConfig(state_scale=0.0)
+
+
+def test_cond_scale_divides_only_the_conditioning_states():
+    torch.manual_seed(3)
+    plain = tiny_dynamics(clamp=None)
+    randomize_output_layer(plain)
+    conditioned = same_weights(plain, cond_scale=0.5)
+    z_cond, z_target = torch.randn(3, 4, 4, 8, 8), torch.randn(3, 4, 8, 8)
+    actions = torch.randint(0, 3, (3, 4))
+    x_sigma, sigma = torch.randn(3, 4, 8, 8), torch.full((3,), 0.7)
+    torch.testing.assert_close(conditioned.network(x_sigma, sigma, z_cond, actions),
+                               plain.network(x_sigma, sigma, 2 * z_cond, actions))
+    assert not torch.allclose(conditioned.network(x_sigma, sigma, z_cond, actions),
+                              plain.network(x_sigma, sigma, z_cond, actions))
+    residual = same_weights(plain, residual=True, state_scale=0.1)
+    assert residual.cond_scale == pytest.approx(0.1)  # the default: sigma_data * state_scale
+    with pytest.raises(ValueError, match="cond_scale"):
+        DiffusionConfig(cond_scale=0.0)
+
+
+def test_the_hard_output_clamp_leaves_latents_inside_the_range_unchanged():
+    z = torch.linspace(-5, 5, 101)
+    tanh, hard = tiny_dynamics(clamp=3.0), tiny_dynamics(clamp=3.0, output_clamp="hard")
+    inside = z.abs() < 3
+    torch.testing.assert_close(hard.clamp_output(z)[inside], z[inside])
+    assert hard.clamp_output(z).abs().max() == 3.0
+    # the paper's C applied to E's output, already C(z), shrinks it by more than a frame's change near |z| = 1
+    assert (tanh.clamp_output(torch.tensor(1.0)) - 1.0).abs() > 0.03
+    with pytest.raises(ValueError, match="output_clamp"):
+        tiny_dynamics(output_clamp="soft")

@@ -31,12 +31,15 @@ class DiffusionConfig:
     sampler_form: SamplerForm = "diamond"  # DIAMOND's sampler (N(0, 1) start, churn calls D at sigma); `edm`: the textbook
     state_scale: float = 1.0  # D sees and draws states / state_scale (Stable Diffusion's latent scale factor)
     residual: bool = False  # D draws the change from the newest conditioning state, not the state
+    cond_scale: float | None = None  # F sees the conditioning states / cond_scale; None: sigma_data * state_scale
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.random_switch <= 1.0:
             raise ValueError(f"random_switch is a probability, got {self.random_switch}")
         if not self.state_scale > 0:
             raise ValueError(f"state_scale must be positive, got {self.state_scale}")
+        if self.cond_scale is not None and not self.cond_scale > 0:
+            raise ValueError(f"cond_scale must be positive or null, got {self.cond_scale}")
 
     def precond(self) -> EDMPrecond:
         """EDM's preconditioning (c_skip, c_out, c_in, c_noise) at `sigma_data`."""

@@ -30,6 +30,8 @@ class DiffusionDynamics(Dynamics):
 
     D works in diffusion units: (state - base) / `state_scale`, where base is 0, or the newest conditioning state
     with `residual` (D then draws the change from it). The defaults (1, off) are the identity, the paper's D.
+    F sees the conditioning states divided by `cond_scale` (default sigma_data * state_scale: the paper's
+    x_cond / sigma_data); with `residual`, the change's scale is not the states', so it is set apart.
     """
 
     def __init__(self, num_conditioning: int, diffusion: DiffusionConfig) -> None:
@@ -40,6 +42,7 @@ class DiffusionDynamics(Dynamics):
         self.sampler = diffusion.sampler()
         self.random_switch = diffusion.random_switch
         self.state_scale, self.residual = diffusion.state_scale, diffusion.residual
+        self.cond_scale = diffusion.cond_scale or diffusion.sigma_data * diffusion.state_scale
 
     def to_diffusion(self, x: torch.Tensor, x_cond: torch.Tensor) -> torch.Tensor:
         """States (B, *S) in D's units, given the conditioning states (B, n, *S)."""
@@ -56,7 +59,7 @@ class DiffusionDynamics(Dynamics):
         """F's output for x_sigma (B, *S) in D's units at total noise levels sigma (B,), conditioned on states
         (B, n, *S) and actions (B, n)."""
         s = sigma.view(-1, 1, 1, 1)
-        x_cond = x_cond / (self.precond.sigma_data * self.state_scale)  # (B, n, *S)
+        x_cond = x_cond / self.cond_scale  # (B, n, *S)
         return self.denoiser(self.precond.c_in(s) * x_sigma, self.precond.c_noise(sigma), x_cond, actions)
 
     def clamped(self, y: torch.Tensor, x_cond: torch.Tensor) -> torch.Tensor:

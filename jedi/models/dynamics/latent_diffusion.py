@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import torch
 from torch import nn
@@ -24,6 +24,9 @@ class LatentDiffusion(DiffusionDynamics):
 
     D's network is DIAMOND's UNet at one level without downsampling (`channels`, `depths`, `attention`).
     `encoder_stem` > 1: E's first layer a patchify conv of that stride (off in the paper's setting: 1, a 3x3 conv).
+    `output_clamp`: how D's estimates are held inside E's range (-clamp, clamp): "tanh", the paper's C(z) again, or
+    "hard", clipped to the range and unchanged inside it (as DIAMOND's pixel D clips to [-1, 1]): C applied to a
+    latent that is already C's output shrinks it, by more than a frame's change for |z| near 1.
     Ablation switches: `clamp: null` drops C(z) on E's and D's outputs; `dynamics_grad: false` stops the
     denoising loss at the latents, so E learns from R's loss alone.
     """
@@ -38,6 +41,7 @@ class LatentDiffusion(DiffusionDynamics):
         encoder_downsample: tuple[bool, ...] = (True, True, True, False),
         encoder_stem: int = 1,
         clamp: float | None = 3.0,
+        output_clamp: Literal["tanh", "hard"] = "tanh",
         channels: tuple[int, ...] = (160,),
         depths: tuple[int, ...] = (1,),
         attention: tuple[bool, ...] = (False,),
@@ -55,7 +59,9 @@ class LatentDiffusion(DiffusionDynamics):
         self.state_shape = (encoder_channels[-1], frame_size // down, frame_size // down)
         self.denoiser = DenoiserNet(num_actions, encoder_channels[-1], num_conditioning, tuple(channels), tuple(depths),
                                     tuple(attention), cond_dim)
-        self.clamp = clamp
+        if output_clamp not in ("tanh", "hard"):
+            raise ValueError(f"output_clamp must be 'tanh' or 'hard', got {output_clamp!r}")
+        self.clamp, self.output_clamp = clamp, output_clamp
         self.dynamics_grad = dynamics_grad
         self._encoder_lr_scale = encoder_lr_scale
 
@@ -75,8 +81,10 @@ class LatentDiffusion(DiffusionDynamics):
         return z.view(b, length, *z.shape[1:])
 
     def clamp_output(self, z: torch.Tensor) -> torch.Tensor:
-        """C(z) = s tanh(z / s) like E's output (the identity with `clamp: null`)."""
-        return z if self.clamp is None else soft_clamp(z, self.clamp)
+        """C(z) = s tanh(z / s) like E's output, or z clipped to [-s, s] (`output_clamp`); the identity with `clamp: null`."""
+        if self.clamp is None:
+            return z
+        return soft_clamp(z, self.clamp) if self.output_clamp == "tanh" else z.clamp(-self.clamp, self.clamp)
 
     def for_dynamics(self, z: torch.Tensor) -> torch.Tensor:
         """E's latents as the JEDI loss sees them: with gradient into E unless `dynamics_grad` is off."""
