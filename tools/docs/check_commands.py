@@ -404,6 +404,8 @@ JEDI = [sys.executable, "-m", "jedi"]
 DATASET = re.compile(r"datasets/(\w+)")  # a recorded dataset a command reads: datasets/<Game>[/train|/heldout]
 RECORD = "tools.analysis.record_dataset"
 TINY_RECORD = {"--steps": "60", "--heldout-steps": "60"}  # its documented 20,000 + 14,000 steps
+LAB = "tools.analysis.dynamics_lab"
+TINY_LAB = {"--updates": "20", "--eval-every": "10", "--windows": "8"}  # its documented 1,500 updates, 512 windows
 
 
 def datasets(args: Iterable[str]) -> list[Callable[[Path], None]]:
@@ -541,6 +543,8 @@ def plan_tool(args: list[str], tiny_dir: Path) -> Plan:
     module, rest = args[1], args[2:]
     if module == RECORD:  # it writes its dataset: a small one
         rest = replace_values(rest, TINY_RECORD)
+    elif module == LAB:  # D's updates on the tiny run's latents: a few
+        rest = replace_values(rest, TINY_LAB)
     plan = Plan([sys.executable, "-m", module, *rest], env={"PYTHONPATH": str(ROOT)},
                 files=[] if module == RECORD else datasets(rest))
     for a in rest:
