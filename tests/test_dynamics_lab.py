@@ -72,3 +72,10 @@ def test_a_directory_without_a_run_is_refused_in_one_line(tmp_path, capsys):
     assert dynamics_lab.main([str(tmp_path), "--train", str(tmp_path), "--heldout", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "is not a run" in err
+
+
+def test_latent_scales_are_the_latents_and_their_changes_spread():
+    scales = dynamics_lab.latent_scales(numbered_episodes([4, 6]))
+    values = torch.cat([torch.arange(4.0), 100 + torch.arange(6.0)])
+    assert scales["std"] == pytest.approx(values.std(correction=0).item(), rel=1e-3)  # 2,560 values, 10 distinct
+    assert scales["change_std"] == 0.0  # every step adds exactly 1, never across episodes

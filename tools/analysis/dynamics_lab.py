@@ -144,12 +144,21 @@ def train_variant(label: str, args: list[str], run: Path, data: dict[str, Any], 
                             "seconds": time.perf_counter() - start, **probe(dynamics, *windows, seed=a.seed)})
             print(f"{label}: update {update}/{a.updates} mean {history[-1]['mean']:.5f} "
                   f"hold {history[-1]['hold']:.5f}", file=sys.stderr, flush=True)
-    return {"label": label, "args": args, "history": history}
+    return {"label": label, "args": args, "latents": latent_scales(train), "history": history}
+
+
+def latent_scales(episodes: list[Episode]) -> dict[str, float]:
+    """The latents' standard deviation and that of their frame-to-frame change (for `state_scale`, `cond_scale`)."""
+    z = torch.cat([e[0] for e in episodes])  # (N, *S)
+    change = torch.cat([e[0][1:] - e[0][:-1] for e in episodes])  # (N - episodes, *S)
+    return {"std": z.std().item(), "change_std": change.std().item()}
 
 
 def table(results: list[dict[str, Any]]) -> str:
     """Each variant's probes at every evaluation as a Markdown table."""
-    lines = ["| variant | update | loss | hold | mean | mean_move | sample | sample_move |", "|---|---|---|---|---|---|---|---|"]
+    scales = results[0]["latents"] if results else {"std": float("nan"), "change_std": float("nan")}
+    lines = [f"E's latents: standard deviation {scales['std']:.3f}, frame-to-frame change {scales['change_std']:.3f}", "",
+             "| variant | update | loss | hold | mean | mean_move | sample | sample_move |", "|---|---|---|---|---|---|---|---|"]
     for r in results:
         for h in r["history"]:
             lines.append(f"| {r['label']} | {h['update']} | {h['loss']:.4f} | {h['hold']:.5f} | {h['mean']:.5f} "
