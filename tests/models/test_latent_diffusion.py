@@ -157,13 +157,17 @@ def term_and_sample(dynamics, z_cond, actions, z_target, seed: int = 0) -> tuple
     return loss, x_hat, sample
 
 
-def test_state_scale_is_d_on_rescaled_states():
-    torch.manual_seed(1)
+def plain_and_variant(seed: int, **diffusion) -> tuple:
+    """A tiny dynamics, one with its weights and `diffusion` settings, and random states (B 3, n 4) and actions."""
+    torch.manual_seed(seed)
     plain = tiny_dynamics(clamp=None)
     randomize_output_layer(plain)
-    scaled = same_weights(plain, state_scale=0.25)
     z_cond, z_target = torch.randn(3, 4, 4, 8, 8), torch.randn(3, 4, 8, 8)
-    actions = torch.randint(0, 3, (3, 4))
+    return plain, same_weights(plain, **diffusion), z_cond, z_target, torch.randint(0, 3, (3, 4))
+
+
+def test_state_scale_is_d_on_rescaled_states():
+    plain, scaled, z_cond, z_target, actions = plain_and_variant(1, state_scale=0.25)
     loss, x_hat, sample = term_and_sample(plain, z_cond, actions, z_target)
     loss_s, x_hat_s, sample_s = term_and_sample(scaled, 0.25 * z_cond, actions, 0.25 * z_target)
     torch.testing.assert_close(loss_s, loss)  # the same problem in D's units
@@ -172,12 +176,7 @@ def test_state_scale_is_d_on_rescaled_states():
 
 
 def test_a_residual_d_draws_the_change_from_the_newest_conditioning_state():
-    torch.manual_seed(2)
-    plain = tiny_dynamics(clamp=None)
-    randomize_output_layer(plain)
-    residual = same_weights(plain, residual=True)
-    z_cond, z_target = torch.randn(3, 4, 4, 8, 8), torch.randn(3, 4, 8, 8)
-    actions = torch.randint(0, 3, (3, 4))
+    plain, residual, z_cond, z_target, actions = plain_and_variant(2, residual=True)
     last = z_cond[:, -1]  # (B, 4, 8, 8)
     loss, x_hat, sample = term_and_sample(plain, z_cond, actions, z_target - last)
     loss_r, x_hat_r, sample_r = term_and_sample(residual, z_cond, actions, z_target)
@@ -197,12 +196,7 @@ def test_a_residual_d_keeps_its_states_inside_the_clamp():
 
 
 def test_cond_scale_divides_only_the_conditioning_states():
-    torch.manual_seed(3)
-    plain = tiny_dynamics(clamp=None)
-    randomize_output_layer(plain)
-    conditioned = same_weights(plain, cond_scale=0.5)
-    z_cond, z_target = torch.randn(3, 4, 4, 8, 8), torch.randn(3, 4, 8, 8)
-    actions = torch.randint(0, 3, (3, 4))
+    plain, conditioned, z_cond, _, actions = plain_and_variant(3, cond_scale=0.5)
     x_sigma, sigma = torch.randn(3, 4, 8, 8), torch.full((3,), 0.7)
     torch.testing.assert_close(conditioned.network(x_sigma, sigma, z_cond, actions),
                                plain.network(x_sigma, sigma, 2 * z_cond, actions))
