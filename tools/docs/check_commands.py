@@ -125,6 +125,8 @@ PIXEL_SIZES = {"dynamics": {"init_args": {"channels": [8, 8, 8, 8], "depths": [1
                "reward_end": {"depths": [1, 1, 1, 1]}}  # under `model`
 DREAM_ARGS = {"--probe-steps": "20", "--probe-batch": "8", "--metric-contexts": "4"}  # defaults 1500, 64, 64
 ONE = {"--episodes": "1", "--record": "1"}  # jedi evaluate: 1 test episode, 1 GIF
+# jedi fit's own flags that outweigh the tiny file: test episodes (Boxing's last 1,780 steps) and updates per epoch
+TINY_FIT = {"--evaluation.episodes": "1", "--evaluation.every_n_epochs": "0", "--data.phases.actor_critic.steps_per_epoch": "2"}
 
 
 def input_file(name: str) -> Callable[[Path], None]:
@@ -444,6 +446,7 @@ def run_fixture(path: str, dest: str | None = None) -> Fixture:
 
 def plan_fit(args: list[str], tiny_dir: Path) -> Plan:
     """`jedi fit`: the tiny override after the doc's configs; a resume gets its run first (one tiny epoch)."""
+    args = replace_values(args, TINY_FIT)
     run = run_dir(args)
     ckpt = options(args).get("--ckpt_path")
     plan = Plan([*JEDI, "fit", *with_tiny(args, tiny_dir)], files=datasets(args),
