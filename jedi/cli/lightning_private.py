@@ -37,7 +37,7 @@ class CheckpointHparamsErrors:
         cfg = self.config[subcommand] if subcommand else None
         path = cfg.get("ckpt_path") if cfg else None
         if subcommand == "fit":
-            check_ckpt_exists(path)
+            check_ckpt_exists(path, run_dir(cfg))
         file = checkpoint_path(run_dir(cfg), path) if path else None  # `last`: the run's last.ckpt, as Lightning finds it
         if file is not None and file.is_file():
             dynamics = cfg.model.get("dynamics")

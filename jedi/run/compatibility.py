@@ -6,7 +6,7 @@ import importlib
 from pathlib import Path
 
 from jedi.run.checkpoint_info import RunInfo
-from jedi.run.checkpoints import CheckpointError
+from jedi.run.checkpoints import CheckpointError, checkpoint_path
 
 LIGHTNING_CKPT_NAMES = ("last", "best", "hpc", "registry")  # `--ckpt_path` values Lightning resolves itself
 
@@ -31,7 +31,11 @@ def check_compatible(path: str | Path, saved: RunInfo, game: str, plugin: str | 
                               f"config's is {plugin.rpartition('.')[2]} (model.dynamics.class_path)")
 
 
-def check_ckpt_exists(ckpt_path: str | None) -> None:
-    """Raise a CheckpointError for a `--ckpt_path` file that does not exist (Lightning's names aside)."""
+def check_ckpt_exists(ckpt_path: str | None, run_dir: Path) -> None:
+    """Raise a CheckpointError for a `--ckpt_path` file that does not exist (Lightning's other names aside), and for
+    `last` where the run directory holds no last.ckpt (Lightning would warn and start a fresh fit)."""
+    if ckpt_path == "last" and not checkpoint_path(run_dir, "last").is_file():
+        raise CheckpointError(f"--ckpt_path last: no checkpoint to resume in {Path(run_dir) / 'checkpoints'} (a fresh "
+                              f"fit: leave --ckpt_path out)")
     if ckpt_path and ckpt_path not in LIGHTNING_CKPT_NAMES and not Path(ckpt_path).is_file():
         raise CheckpointError(f"{ckpt_path}: no such checkpoint file")
