@@ -21,8 +21,13 @@ model:
     class_path: jedi.models.dynamics.LatentDiffusion
     init_args: {encoder_stem: 4, encoder_channels: [16, 16, 16], encoder_downsample: [true, false, false],
                 channels: [48], cond_dim: 128,  # E: a 4x4 stride-4 patchify stem, 64 -> 16 -> 8; D: 48 channels
-                diffusion: {sampling_steps: 2, sigma_min: 0.283}}  # 2 calls of D per imagined step, as configs/catch.yaml
+                output_clamp: hard,             # D's estimate clipped to C's range, not squashed again by C
+                # EDM's levels at the latents' scale (std about 0.3), the training noise moved up (p_mean 0.5 at
+                # sigma_data 0.3, against EDM's -1.2 at 1): D learns the conditional mean and the action's effect
+                diffusion: {sampling_steps: 2, sigma_data: 0.3, offset_noise: 0.09, p_mean: 0.5, sigma_min_train: 0.0006,
+                            sigma_max_train: 6.0, sigma_max: 1.5, sigma_min: 0.085}}  # 2 calls of D per imagined step
   reward_end: {channels: 16, depths: [1, 1], cond_dim: 32, lstm_dim: 128,
+               pair: true,        # DIAMOND's (z_t, z_t+1): R reads the step's outcome (the paper: z_t alone)
                balance: 0.5}      # the rare reward classes weighted up (the paper: 0, the plain mean)
   world_model_optim:
     dynamics: {lr: 3.0e-4, warmup_steps: 100, max_grad_norm: 1.0}

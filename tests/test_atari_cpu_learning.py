@@ -1,5 +1,6 @@
-"""JEDI learns a real Atari game on one CPU core (slow: about two hours): configs/atari_cpu.yaml as committed, as a
-user runs it, on one game and seed (JEDI_ATARI_GAME, JEDI_ATARI_SEED; default KungFuMaster, seed 1).
+"""JEDI learns a real Atari game on one CPU core (slow: up to two hours): configs/atari_cpu.yaml as committed, as a
+user runs it, on one game and seed (JEDI_ATARI_GAME, JEDI_ATARI_SEED; default KungFuMaster, seed 1, which
+docs/atari_cpu.md's table shows learned).
 
 The rule is docs/atari_cpu.md's (jedi/scoring/learned.py): against both the random policy and the best constant
 action, the 2.5% bootstrap quantile of the difference of mean returns exceeds 0.01 x (human - random). The
@@ -28,7 +29,6 @@ SEED = os.environ.get("JEDI_ATARI_SEED", "1")
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="configs/atari_cpu.yaml is not yet shown to learn a game (docs/atari_cpu.md)", strict=False)
 def test_the_committed_cpu_config_learns_an_atari_game(tmp_path):
     run = tmp_path / "atari"
     done = subprocess.run(

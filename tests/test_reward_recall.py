@@ -82,6 +82,7 @@ def test_every_window_is_scored_at_the_step_d_drew(tmp_path):
     assert perfect["real"]["positives"] == positives == perfect["imagined"]["positives"]
     assert perfect["real"]["recall"] == [1.0] * 5 and perfect["real"]["precision"] == [1.0] * 5
     assert perfect["imagined"]["recall"] == [1.0] * 5  # D drew the real states
+    assert perfect["real"]["average_precision"] == perfect["imagined"]["average_precision"] == [1.0] * 5
     dark = lambda z, a, g: torch.cat([z[:, :N], torch.zeros_like(z[:, N:])], 1)  # noqa: E731 (D loses the reward)
     blind = rr.reward_recall_by_step(seeing_world_model(dark), replay, steps=5, batch_size=3)
     assert blind["imagined"]["recall"] == [0.0] * 5 and blind["real"]["recall"] == [1.0] * 5

@@ -7,9 +7,11 @@ step whose input holds the state D drew j-th, scored against that step's real re
 (the paper's R reads the state the step starts from), R(z_t, a_t, z_t+1) at t = n + j - 2 (the pair R reads the
 step's outcome: at j = 1 the real last context state and D's one-step prediction). Recall = hits / real positive
 rewards, precision = hits / predicted positive rewards. The real-frame figures are R on the encoded real states at
-the same steps. `latent_error` holds, per imagined step, the mean squared error of D's state against the real
-encoded one and, as the baseline a model of no dynamics reaches, of the last real context state held still;
-`action_effect` the latent MSE between D's one-step predictions under the real and another window's last action.
+the same steps; `average_precision`, per step, is the area under the precision-recall curve of R's positive-reward
+probability (a ranking that knows nothing scores the rate of positive rewards). `latent_error` holds, per imagined
+step, the mean squared error of D's state against the real encoded one and, as the baseline a model of no dynamics
+reaches, of the last real context state held still; `action_effect` the latent MSE between D's one-step
+predictions under the real and another window's last action.
 """
 
 from __future__ import annotations
@@ -61,6 +63,14 @@ def scores(hits: np.ndarray, positives: np.ndarray, predicted: np.ndarray) -> di
                 "hits": hits.tolist(), "positives": positives.tolist(), "predicted": predicted.tolist()}
 
 
+def average_precision(y: np.ndarray, score: np.ndarray) -> float:
+    """The mean of the precision at the rank of every positive of y (N,), ranked by score (N,) (ties in the given
+    order); NaN without a positive."""
+    ranked = y[np.argsort(-score, kind="stable")]
+    hits = np.cumsum(ranked)
+    return float((hits / np.arange(1, len(y) + 1))[ranked == 1].mean()) if len(y) and hits[-1] else float("nan")
+
+
 @torch.no_grad()
 def reward_recall_by_step(world_model: Any, replay: Any, steps: int = 5, stride: int = 1, batch_size: int = 128,
                           seed: int = 0) -> dict[str, Any]:
@@ -71,6 +81,7 @@ def reward_recall_by_step(world_model: Any, replay: Any, steps: int = 5, stride:
     first = n - 1 if world_model.reward_end.pair else n  # the step whose R input first holds D's first state
     counts = {source: np.zeros((3, steps)) for source in ("real", "imagined")}  # hits, positives, predicted
     squared = {name: np.zeros(steps) for name in ("imagined", "copy_last")}  # summed per-window latent MSE
+    ranked: dict[str, list[torch.Tensor]] = {"target": [], "real": [], "imagined": []}  # (B, steps) each
     windows_seen, action_effect = 0, 0.0
     for batch in batches(replay, length, stride, batch_size):
         z = world_model.encode(batch["obs"])  # (B, L, *S)
@@ -81,12 +92,17 @@ def reward_recall_by_step(world_model: Any, replay: Any, steps: int = 5, stride:
         windows_seen += z.shape[0]
         action_effect += float(one_step_action_effect(world_model.dynamics, z[:, :n], batch["action"][:, :n], seed).sum())
         target = reward_class(batch["reward"][:, first:first + steps]) == POSITIVE  # (B, steps)
+        ranked["target"].append(target)
         for source, states in (("real", z), ("imagined", z_hat)):
             reward_p, _ = reward_end_predictions(world_model, states, batch["action"])  # (B, L - 1, 3)
             predicted = reward_p[:, first:first + steps].argmax(-1) == POSITIVE  # (B, steps)
             counts[source] += torch.stack([(predicted & target).sum(0), target.sum(0), predicted.sum(0)]).numpy()
+            ranked[source].append(reward_p[:, first:first + steps, POSITIVE])
     latent_error = {name: (v / max(windows_seen, 1)).tolist() for name, v in squared.items()}
-    return {source: scores(*c) for source, c in counts.items()} | {
+    target = torch.cat(ranked["target"]).numpy()  # (N, steps)
+    precision_areas = {source: [average_precision(target[:, j], torch.cat(ranked[source])[:, j].numpy())
+                                for j in range(steps)] for source in ("real", "imagined")}
+    return {source: scores(*c) | {"average_precision": precision_areas[source]} for source, c in counts.items()} | {
         "latent_error": latent_error, "action_effect": action_effect / max(windows_seen, 1), "steps": steps,
         "stride": stride}
 

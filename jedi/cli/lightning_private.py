@@ -37,7 +37,8 @@ class CheckpointHparamsErrors:
         cfg = self.config[subcommand] if subcommand else None
         path = cfg.get("ckpt_path") if cfg else None
         if subcommand == "fit":
-            check_ckpt_exists(path, run_dir(cfg))
+            printing = getattr(self, "print_config_options", None) is not None  # `--print_config`: nothing resumed
+            check_ckpt_exists(path, None if printing else run_dir(cfg))
         file = checkpoint_path(run_dir(cfg), path) if path else None  # `last`: the run's last.ckpt, as Lightning finds it
         if file is not None and file.is_file():
             dynamics = cfg.model.get("dynamics")

@@ -31,10 +31,10 @@ def check_compatible(path: str | Path, saved: RunInfo, game: str, plugin: str | 
                               f"config's is {plugin.rpartition('.')[2]} (model.dynamics.class_path)")
 
 
-def check_ckpt_exists(ckpt_path: str | None, run_dir: Path) -> None:
+def check_ckpt_exists(ckpt_path: str | None, run_dir: Path | None) -> None:
     """Raise a CheckpointError for a `--ckpt_path` file that does not exist (Lightning's other names aside), and for
-    `last` where the run directory holds no last.ckpt (Lightning would warn and start a fresh fit)."""
-    if ckpt_path == "last" and not checkpoint_path(run_dir, "last").is_file():
+    `last` where `run_dir` (None: not checked) holds no last.ckpt (Lightning would warn and start a fresh fit)."""
+    if ckpt_path == "last" and run_dir is not None and not checkpoint_path(run_dir, "last").is_file():
         raise CheckpointError(f"--ckpt_path last: no checkpoint to resume in {Path(run_dir) / 'checkpoints'} (a fresh "
                               f"fit: leave --ckpt_path out)")
     if ckpt_path and ckpt_path not in LIGHTNING_CKPT_NAMES and not Path(ckpt_path).is_file():

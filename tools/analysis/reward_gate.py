@@ -5,7 +5,9 @@ and on each of D's imagined steps 1..5 from real contexts (`jedi.agent.reward_re
     python -m tools.analysis.reward_gate runs/wm-Boxing --heldout datasets/Boxing/heldout --stride 2 --json
     python -m tools.analysis.reward_gate runs/wm-Boxing --heldout datasets/Boxing/heldout --sampling-steps 3 --sigma-min 0.002
 
-The gate: at least 200 positive rewards at each step; recall on real frames >= 0.5; on every imagined step >= 0.7x
+Beside them, the area under each precision-recall curve of R's positive-reward probability (its average precision;
+`tools/analysis/reward_predictability.py` gives what the context alone allows). The gate: at least 200 positive
+rewards at each step; recall on real frames >= 0.5; on every imagined step >= 0.7x
 that, at a precision no more than 0.1 below the real frames'. Beside it, per step, the latent mean squared error of
 D's state and of the last real context state held still (what a model without dynamics scores), and how far D's
 one-step prediction moves when the last action is another window's. Loads
@@ -31,11 +33,12 @@ from jedi.run.checkpoints import checkpoint_path
 def table(result: dict, verdict: dict) -> str:
     """Per imagined step: positives, recall and precision on real and on imagined states; then the gate."""
     lines = ["| imagined step | positive rewards | recall real / imagined | precision real / imagined "
-             "| latent MSE: D / last context state held |", "|---|---|---|---|---|"]
+             "| average precision real / imagined | latent MSE: D / last context state held |", "|---|---|---|---|---|---|"]
     real, imagined, error = result["real"], result["imagined"], result["latent_error"]
     for j in range(result["steps"]):
         lines.append(f"| {j + 1} | {real['positives'][j]:.0f} | {real['recall'][j]:.2f} / {imagined['recall'][j]:.2f} "
                      f"| {real['precision'][j]:.2f} / {imagined['precision'][j]:.2f} "
+                     f"| {real['average_precision'][j]:.3f} / {imagined['average_precision'][j]:.3f} "
                      f"| {error['imagined'][j]:.4f} / {error['copy_last'][j]:.4f} |")
     lines += ["", f"D's one-step prediction under another window's last action moves by a latent MSE of "
                   f"{result['action_effect']:.5f} (the last context state held: {error['copy_last'][0]:.5f})"]

@@ -6,10 +6,11 @@ world-model run's frozen E, trained on the recorded training episodes, scored on
 Two feature sets per step t of every episode: the outcome (z_t, z_t+1, a_t), what R reads with
 `model.reward_end.pair`; and the context (z_t-n+1..z_t, a_t-n+1..a_t, n = D's num_conditioning), all that D's
 next state, and so R on D's imagination, can know of the reward at t. For each, a linear and a one-hidden-layer
-probe (binary cross-entropy, the positives weighted up by the square root of their rarity) is trained on the
-training episodes but the last fifth, which picks the epoch; the held-out episodes score it: average precision (the
-area under the precision-recall curve; a predictor that knows nothing scores the base rate) and the best F1 with its
-precision and recall. A context score far below the outcome's bounds what any D can give R at imagined step 1.
+probe (binary cross-entropy, the positives weighted up by the square root of their rarity) is trained on the first
+four fifths of the training steps, the last fifth picks the epoch, and the held-out episodes score it: average
+precision (the area under the precision-recall curve; a predictor that knows nothing scores the base rate) and the
+best F1 with its precision and recall. A context score far below the outcome's bounds what any D can give R at
+imagined step 1.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import torch
 import torch.nn.functional as F
 
 from jedi.agent.agent import Agent
-from jedi.agent.reward_recall import POSITIVE
+from jedi.agent.reward_recall import POSITIVE, average_precision
 from jedi.datamodules.replay import ReplayError, open_recorded
 from jedi.models.reward_end import reward_class
 from jedi.run.checkpoints import checkpoint_path
@@ -65,13 +66,6 @@ def features(episodes: list[Episode], kind: str, n: int, num_actions: int) -> tu
                 xs.append(torch.cat([flat[t - n + 1:t + 1].flatten(), onehot[t - n + 1:t + 1].flatten()]))
         ys.append(reward_class(rewards[n - 1:]) == POSITIVE)
     return torch.stack(xs), torch.cat(ys).float()
-
-
-def average_precision(y: np.ndarray, score: np.ndarray) -> float:
-    """The mean of the precision at the rank of every positive, ranked by score (ties in the given order)."""
-    ranked = y[np.argsort(-score, kind="stable")]
-    hits = np.cumsum(ranked)
-    return float((hits / np.arange(1, len(y) + 1))[ranked == 1].mean()) if hits[-1] else float("nan")
 
 
 def best_f1(y: np.ndarray, score: np.ndarray) -> dict[str, float]:
@@ -115,18 +109,20 @@ def probe(train: tuple[torch.Tensor, torch.Tensor], valid: tuple[torch.Tensor, t
 
 def predictability(train: list[Episode], heldout: list[Episode], n: int, num_actions: int, hiddens: Sequence[int],
                    epochs: int, seed: int) -> list[dict[str, Any]]:
-    """Every feature set and probe's held-out scores, with the held-out base rate."""
-    cut = max(1, len(train) * 4 // 5)
+    """Every feature set and probe's held-out scores, with the held-out base rate; the last fifth of the training
+    steps picks the epoch."""
     results = []
     for kind in KINDS:
-        fit, valid, held = (features(part, kind, n, num_actions) for part in (train[:cut], train[cut:], heldout))
-        for name, (_, y) in zip(("the training episodes but the last fifth", "the last fifth of the training episodes",
-                                 "the held-out episodes"), (fit, valid, held), strict=True):
-            if not y.any():
+        (x, y), held = features(train, kind, n, num_actions), features(heldout, kind, n, num_actions)
+        cut = len(y) * 4 // 5
+        parts = {"the first four fifths of the training steps": (x[:cut], y[:cut]),
+                 "the last fifth of the training steps": (x[cut:], y[cut:]), "the held-out episodes": held}
+        for name, (_, labels) in parts.items():
+            if not labels.any():
                 raise ValueError(f"no positive reward in {name}")
         for hidden in hiddens:
             results.append({"features": kind, "hidden": hidden, "base_rate": float(held[1].mean()),
-                            **probe(fit, valid, held, hidden, epochs, seed)})
+                            **probe(*parts.values(), hidden, epochs, seed)})
     return results
 
 
