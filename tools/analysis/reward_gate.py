@@ -7,11 +7,10 @@ and on each of D's imagined steps 1..5 from real contexts (`jedi.agent.reward_re
 
 Beside them, the area under each precision-recall curve of R's positive-reward probability (its average precision;
 `tools/analysis/reward_predictability.py` gives what the context alone allows). The gate: at least 200 positive
-rewards at each step; recall on real frames >= 0.5; on every imagined step >= 0.7x
-that, at a precision no more than 0.1 below the real frames'. Beside it, per step, the latent mean squared error of
-D's state and of the last real context state held still (what a model without dynamics scores), and how far D's
-one-step prediction moves when the last action is another window's. Loads
-`checkpoints/<--ckpt>.ckpt` (weights_only).
+rewards at each step; recall on real frames >= 0.5; on every imagined step >= 0.7x that, at a precision no more
+than 0.1 below the real frames'. Beside it, per step, the latent mean squared error of D's state and of the last
+real context state held still (what a model without dynamics scores), and how far D's one-step prediction moves
+when the last action is another window's. Loads `checkpoints/<--ckpt>.ckpt` (weights_only).
 """
 
 from __future__ import annotations
