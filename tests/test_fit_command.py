@@ -95,7 +95,6 @@ def test_evaluate_writes_scores_and_gifs_from_the_runs_config(debug_run, tmp_pat
     (("--model.no_such_key", "1"), "no_such_key"),
     (("--ckpt_path", "{corrupt}"), "not a readable checkpoint"),
     (("--ckpt_path", "{missing}"), "no such checkpoint file"),
-    (("--ckpt_path", "last"), "--ckpt_path last: no checkpoint to resume in"),
     (("--trainer.devices", "2"), "--trainer.devices 2: a run trains on one device"),
     (("--trainer.devices", "[0, 1]"), "--trainer.devices [0, 1]: a run trains on one device"),
     (("--trainer.devices", "auto"), "--trainer.devices auto: a run trains on one device"),

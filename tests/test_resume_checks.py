@@ -64,3 +64,17 @@ def test_ckpt_path_last_is_checked_too(tiny_run, jedi_main):
     last = tiny_run / "checkpoints" / "last.ckpt"
     assert done.stderr.strip().splitlines() == [f"jedi fit: error: {last}: a checkpoint of Catch, the config trains Breakout"]
     assert snapshot(tiny_run) == before
+
+
+def test_resuming_last_without_a_checkpoint_is_announced_as_a_fresh_start(tmp_path):
+    from jedi.run.compatibility import fresh_start_notice
+
+    run = tmp_path / "run"
+    notice = fresh_start_notice("last", run)  # a directory that does not exist (mistyped), or a run killed early
+    assert notice == f"--ckpt_path last: no checkpoint in {run / 'checkpoints'}: the fit starts from the beginning"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "checkpoints" / "epoch0010.ckpt").write_bytes(b"")
+    assert fresh_start_notice("last", run) is not None  # only last.ckpt is what `last` resumes
+    (run / "checkpoints" / "last.ckpt").write_bytes(b"")
+    assert fresh_start_notice("last", run) is None
+    assert fresh_start_notice(None, tmp_path / "elsewhere") is None and fresh_start_notice("best", tmp_path) is None

@@ -12,6 +12,7 @@ pyproject.toml bounds Lightning to the tested minor versions.
 from __future__ import annotations
 
 import csv
+import sys
 from argparse import ArgumentError
 from typing import Any
 
@@ -23,7 +24,7 @@ from jedi.cli.run_config import run_dir
 from jedi.games import resolve_game
 from jedi.run.checkpoint_info import read_run_info
 from jedi.run.checkpoints import CheckpointError, checkpoint_path
-from jedi.run.compatibility import check_ckpt_exists, check_compatible
+from jedi.run.compatibility import check_ckpt_exists, check_compatible, fresh_start_notice
 
 
 class CheckpointHparamsErrors:
@@ -37,8 +38,10 @@ class CheckpointHparamsErrors:
         cfg = self.config[subcommand] if subcommand else None
         path = cfg.get("ckpt_path") if cfg else None
         if subcommand == "fit":
-            printing = getattr(self, "print_config_options", None) is not None  # `--print_config`: nothing resumed
-            check_ckpt_exists(path, None if printing else run_dir(cfg))
+            check_ckpt_exists(path)
+            notice = fresh_start_notice(path, run_dir(cfg))
+            if notice and getattr(self, "print_config_options", None) is None:  # `--print_config` starts nothing
+                print(f"jedi fit: {notice}", file=sys.stderr)
         file = checkpoint_path(run_dir(cfg), path) if path else None  # `last`: the run's last.ckpt, as Lightning finds it
         if file is not None and file.is_file():
             dynamics = cfg.model.get("dynamics")

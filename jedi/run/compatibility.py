@@ -31,11 +31,15 @@ def check_compatible(path: str | Path, saved: RunInfo, game: str, plugin: str | 
                               f"config's is {plugin.rpartition('.')[2]} (model.dynamics.class_path)")
 
 
-def check_ckpt_exists(ckpt_path: str | None, run_dir: Path | None) -> None:
-    """Raise a CheckpointError for a `--ckpt_path` file that does not exist (Lightning's other names aside), and for
-    `last` where `run_dir` (None: not checked) holds no last.ckpt (Lightning would warn and start a fresh fit)."""
-    if ckpt_path == "last" and run_dir is not None and not checkpoint_path(run_dir, "last").is_file():
-        raise CheckpointError(f"--ckpt_path last: no checkpoint to resume in {Path(run_dir) / 'checkpoints'} (a fresh "
-                              f"fit: leave --ckpt_path out)")
+def check_ckpt_exists(ckpt_path: str | None) -> None:
+    """Raise a CheckpointError for a `--ckpt_path` file that does not exist (Lightning's names aside)."""
     if ckpt_path and ckpt_path not in LIGHTNING_CKPT_NAMES and not Path(ckpt_path).is_file():
         raise CheckpointError(f"{ckpt_path}: no such checkpoint file")
+
+
+def fresh_start_notice(ckpt_path: str | None, run_dir: Path) -> str | None:
+    """The line to print when `--ckpt_path last` finds no last.ckpt in `run_dir` (Lightning then starts the fit from
+    the beginning, as a job script that always resumes needs, which also hides a mistyped directory); else None."""
+    if ckpt_path != "last" or checkpoint_path(run_dir, "last").is_file():
+        return None
+    return f"--ckpt_path last: no checkpoint in {Path(run_dir) / 'checkpoints'}: the fit starts from the beginning"
