@@ -11,7 +11,7 @@ from torchmetrics.classification import BinaryF1Score, MulticlassF1Score, Multic
 
 from jedi.agent.optim import Optim, OptimConfig, component_optimizer
 from jedi.models.dynamics import Dynamics
-from jedi.models.reward_end import RewardEndModel, reward_class, reward_end_loss
+from jedi.models.reward_end import RewardEndModel, class_weights, reward_class, reward_end_loss
 
 REWARD_CLASSES = ("negative", "zero", "positive")  # reward_class's 0, 1, 2
 
@@ -34,6 +34,10 @@ class RewardEndConfig:
     # weight of each example in R's two cross-entropies: its class's frequency in the batch to the power -balance, so
     # rare rewards and terminations are learnt sooner (0.5: a class 100x rarer weighs 10x more); 0: the paper's mean
     balance: float = 0.0
+    # True: imagination samples R's reward and end classes from its logits less log w_c, w_c the mean weight
+    # `balance` gave class c in R's batches so far (logit adjustment, Menon et al. 2021): R's probabilities as if
+    # trained on the plain mean, where the weighted ones fire the rare classes up to 1/f_c^balance times too often
+    calibrate: bool = False
 
 
 def dynamics_optim_default() -> OptimConfig:
@@ -70,6 +74,10 @@ class WorldModel(L.LightningModule):
             raise ValueError(f"model.reward_end.balance is an exponent >= 0, got {cfg.balance}")
         self.imagined_fraction = cfg.imagined_fraction
         self.balance = cfg.balance
+        self.calibrate = cfg.calibrate
+        if cfg.calibrate:  # per class of the reward and of the end: (summed weight, examples) over R's batches
+            self.register_buffer("reward_weights", torch.zeros(2, 3, dtype=torch.float64))
+            self.register_buffer("end_weights", torch.zeros(2, 2, dtype=torch.float64))
         self.optim = optim or WorldModelOptim()
         # R on its training batches over an epoch (`reward_end_metrics`); torchmetrics states are not checkpointed
         self.reward_recall = MulticlassRecall(3, average="none")
@@ -88,7 +96,11 @@ class WorldModel(L.LightningModule):
         z_next = self.dynamics.imagine_step(states, actions, generator)  # (B, *S)
         nxt = z_next[:, None] if self.reward_end.pair else None
         reward_logits, end_logits, r_state = self.reward_end(z_t[:, None], a_t[:, None], nxt, r_state)  # (B, 1, 3), (B, 1, 2)
-        return z_next, reward_logits[:, 0], end_logits[:, 0], r_state
+        reward_logits, end_logits = reward_logits[:, 0], end_logits[:, 0]  # (B, 3), (B, 2)
+        if self.calibrate:
+            reward_logits = reward_logits - log_mean_weights(self.reward_weights).to(reward_logits)  # (B, 3)
+            end_logits = end_logits - log_mean_weights(self.end_weights).to(end_logits)  # (B, 2)
+        return z_next, reward_logits, end_logits, r_state
 
     def dynamics_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """(loss, logs) of the dynamics model on a world-model batch."""
@@ -125,6 +137,9 @@ class WorldModel(L.LightningModule):
             self.reward_recall.update(predicted, target)
             self.reward_f1.update(predicted, target)
             self.end_f1.update(end[mask].argmax(-1), terminated[mask].long())
+            if self.calibrate and target.numel():
+                add_weights(self.reward_weights, target, self.balance)
+                add_weights(self.end_weights, terminated[mask].long(), self.balance)
         return reward_end_loss(rew, end, reward, terminated, mask, self.balance)
 
     def reward_end_metrics(self) -> dict[str, float]:
@@ -145,3 +160,17 @@ class WorldModel(L.LightningModule):
             "dynamics": component_optimizer(self, self.dynamics.model_parameters(), self.optim.dynamics, encoder, scale),
             "reward_end": component_optimizer(self, self.reward_end.parameters(), self.optim.reward_end, encoder, scale),
         }
+
+
+def add_weights(stats: torch.Tensor, target: torch.Tensor, balance: float) -> None:
+    """Add one batch's classes target (N,) to stats (2, K): each class's summed `class_weights` and its examples."""
+    k = stats.shape[1]
+    weight = class_weights(target, k, balance).double()  # (N,)
+    stats[0] += torch.zeros(k, dtype=torch.float64, device=stats.device).index_add_(0, target, weight)
+    stats[1] += torch.bincount(target, minlength=k).double()
+
+
+def log_mean_weights(stats: torch.Tensor) -> torch.Tensor:
+    """log of each class's mean weight so far from stats (2, K); 0 for a class not seen yet: (K,)."""
+    seen = stats[1] > 0  # (K,)
+    return torch.where(seen, stats[0].log() - stats[1].clamp(min=1).log(), torch.zeros_like(stats[0]))

@@ -78,9 +78,14 @@ def balanced_cross_entropy(logits: torch.Tensor, target: torch.Tensor, balance: 
     ce = nn.functional.cross_entropy(logits, target, reduction="none")  # (N,)
     if balance == 0.0 or target.numel() == 0:
         return ce.mean()
-    counts = torch.bincount(target, minlength=logits.shape[-1]).float()  # (K,)
+    return (class_weights(target, logits.shape[-1], balance) * ce).mean()
+
+
+def class_weights(target: torch.Tensor, num_classes: int, balance: float) -> torch.Tensor:
+    """Each example's weight in `balanced_cross_entropy` for classes target (N,), scaled to a mean of 1: (N,)."""
+    counts = torch.bincount(target, minlength=num_classes).float()  # (K,)
     weight = (counts / target.numel()).clamp(min=1e-12).pow(-balance)[target]  # (N,)
-    return (weight * ce).sum() / weight.sum()
+    return weight * (target.numel() / weight.sum())
 
 
 def reward_end_loss(
