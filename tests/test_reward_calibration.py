@@ -37,7 +37,8 @@ def test_mean_weights_are_summed_over_batches_and_zero_for_unseen_classes():
     add_weights(stats, torch.tensor([1, 1]), 1.0)  # one class: weight 1 each
     assert stats[1].tolist() == [0.0, 5.0, 1.0]
     assert stats[0].tolist() == pytest.approx([0.0, 2.0 + 2.0, 2.0])
-    assert log_mean_weights(stats).tolist() == pytest.approx([0.0, torch.tensor(0.8).log().item(), torch.tensor(2.0).log().item()])
+    expected = [0.0, float(torch.tensor(0.8).log()), float(torch.tensor(2.0).log())]
+    assert log_mean_weights(stats).tolist() == pytest.approx(expected)
 
 
 @pytest.mark.parametrize("calibrate", [False, True])
