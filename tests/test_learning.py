@@ -55,7 +55,7 @@ def toy_world() -> SimpleNamespace:
     """A frozen world model over random states that stay put: only the action decides the reward."""
     dynamics = SimpleNamespace(num_conditioning=4, imagine_step=lambda z, a, generator=None: z[:, -1])
     encode = lambda obs, mask=None: torch.randn(*obs.shape[:2], *STATE)  # noqa: E731
-    world = SimpleNamespace(dynamics=dynamics, reward_end=Bandit(), encode=encode)
+    world = SimpleNamespace(dynamics=dynamics, reward_end=Bandit(), encode=encode, calibrate=False)
     world.step = partial(WorldModel.step, world)  # the real imagined step (D, then R) over the toy parts
     return world
 
