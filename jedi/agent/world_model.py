@@ -166,7 +166,7 @@ def add_weights(stats: torch.Tensor, target: torch.Tensor, balance: float) -> No
     """Add one batch's classes target (N,) to stats (2, K): each class's summed `class_weights` and its examples."""
     k = stats.shape[1]
     weight = class_weights(target, k, balance).double()  # (N,)
-    stats[0] += torch.zeros(k, dtype=torch.float64, device=stats.device).index_add_(0, target, weight)
+    stats[0] += torch.bincount(target, weights=weight, minlength=k)
     stats[1] += torch.bincount(target, minlength=k).double()
 
 
