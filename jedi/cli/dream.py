@@ -80,9 +80,13 @@ def probe_for(run_dir: Path, ckpt: Path, agent: Agent, replay, args) -> tuple[Pr
     if identity.pixels:  # the states are frames: nothing to train or cache
         return identity, None
     if path.is_file() and not args.retrain_probe:
-        probe, report = load_probe(path, dynamics)
-        print(f"probe decoder: {path} (held-out MSE {report.held_out_mse:.4f}, mean frame {report.mean_frame_mse:.4f})")
-        return probe, report
+        try:
+            probe, report = load_probe(path, dynamics)
+        except RuntimeError:  # load_state_dict: a cache written for another decoder layout
+            print(f"probe decoder: {path} was saved for another decoder layout; training a new one", flush=True)
+        else:
+            print(f"probe decoder: {path} (held-out MSE {report.held_out_mse:.4f}, mean frame {report.mean_frame_mse:.4f})")
+            return probe, report
     print(f"probe decoder: training {args.probe_steps} updates on {run_dir / 'replay'} (E's latents detached) ...", flush=True)
     probe, report = train_probe(agent.world_model, replay, steps=args.probe_steps, batch_size=args.probe_batch,
                                  seed=args.seed, log=lambda line: print(line, flush=True))

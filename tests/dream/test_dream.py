@@ -213,6 +213,27 @@ def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(ca
     assert "dream/last" in events.Tags()["images"]
 
 
+def test_a_cached_probe_of_another_decoder_layout_is_retrained_not_a_crash(loaded, tmp_path, capsys):
+    from argparse import Namespace
+    from dataclasses import asdict
+
+    from jedi.cli.dream import probe_for
+
+    agent, replay = loaded
+    args = Namespace(retrain_probe=False, probe_steps=5, probe_batch=4, seed=0)
+    probe, report = probe_for(tmp_path, Path("last.ckpt"), agent, replay, args)
+    state = probe.state_dict()
+    key = next(k for k in state if k.endswith("weight") and state[k].dim() == 4)
+    state[key] = torch.zeros(*state[key].shape[:-1], state[key].shape[-1] + 1)  # a layout this decoder cannot take
+    torch.save({"state_dict": state, "report": asdict(report)}, tmp_path / "dream" / "probe_last.pt")
+    capsys.readouterr()
+    again, _ = probe_for(tmp_path, Path("last.ckpt"), agent, replay, args)
+    assert "another decoder layout" in capsys.readouterr().out
+    assert again.state_dict()[key].shape == probe.state_dict()[key].shape  # a new probe of this layout ...
+    cached = torch.load(tmp_path / "dream" / "probe_last.pt", weights_only=True)["state_dict"]
+    assert cached[key].shape == probe.state_dict()[key].shape  # ... written over the stale cache
+
+
 def test_the_still_shows_the_context_in_both_rows_then_the_real_and_the_imagined_frames(tmp_path):
     replay = EpisodeReplay(tmp_path)
     fill(replay, [6, 9])  # frame(e, t): channel 0 is the episode + 1, channel 1 the time

@@ -143,3 +143,19 @@ def test_every_plugin_trains_and_imagines_through_the_same_interface(cls):
     states = d.encode(batch["obs"])
     assert states.shape == (2, 6, *d.state_shape)
     assert d.imagine_step(states[:, :4], batch["action"][:, :4]).shape == (2, *d.state_shape)
+
+
+def test_the_stem_decoder_draws_detail_inside_a_patch():
+    # a pixel checkerboard: one value per 4x4 patch (a nearest 4x upsampling) leaves at least MSE 1 on every
+    # patch's inner 2x2 pixels under a 3x3 conv, i.e. >= 0.25; the mirrored stem gives each pixel its own channel
+    torch.manual_seed(0)
+    decoder = LatentDiffusionDecoder(4, encoder_channels=(8, 8), encoder_downsample=(True, False), encoder_stem=4).decoder
+    target = (torch.arange(64)[:, None] + torch.arange(64)).remainder(2).float().mul(2).sub(1).expand(2, 3, 64, 64)
+    z = torch.zeros(2, 8, 8, 8)
+    optimizer = torch.optim.Adam(decoder.parameters(), lr=1e-2)
+    for _ in range(150):
+        loss = torch.nn.functional.mse_loss(decoder(z), target)  # (2, 3, 64, 64)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert loss.item() < 0.05
