@@ -41,19 +41,25 @@ def frames_to_uint8(pixels: torch.Tensor) -> torch.Tensor:
     return pixels.clamp(-1, 1).add(1).mul(127.5).round().to(torch.uint8).movedim(-3, -1)
 
 
-def split_episodes(replay: EpisodeReplay, held_out: float) -> tuple[np.ndarray, np.ndarray]:
-    """(training episodes, held-out episodes): the last `held_out` fraction of the replay's episodes held out (>= 1)."""
-    k = len(replay.lengths)
-    if k < 2:
-        raise ValueError("the probe decoder needs a replay of at least 2 episodes (one is held out)")
-    cut = min(k - 1, max(1, int(round(k * (1 - held_out)))))
-    return np.arange(cut), np.arange(cut, k)
-
-
 def episode_frames(replay: EpisodeReplay, episodes: np.ndarray) -> torch.Tensor:
     """Every frame of the given episodes, uint8 (N, 3, H, W)."""
     frames = np.concatenate([replay.episode(int(k))["obs"] for k in episodes])  # (N, H, W, 3)
     return torch.as_tensor(frames).permute(0, 3, 1, 2).contiguous()
+
+
+def split_frames(replay: EpisodeReplay, held_out: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """(training frames, held-out frames), uint8 (N, 3, H, W) and (M, 3, H, W): the last `held_out` fraction of the
+    replay's episodes held out (at least one); a replay of one episode (a long game's first) holds out the last
+    `held_out` fraction of its frames."""
+    k = len(replay.lengths)
+    if k >= 2:
+        cut = min(k - 1, max(1, int(round(k * (1 - held_out)))))
+        return episode_frames(replay, np.arange(cut)), episode_frames(replay, np.arange(cut, k))
+    frames = episode_frames(replay, np.arange(k))  # (N, 3, H, W)
+    if len(frames) < 2:
+        raise ValueError("the probe decoder needs a replay of at least 2 frames (the last ones are held out)")
+    cut = min(len(frames) - 1, max(1, int(round(len(frames) * (1 - held_out)))))
+    return frames[:cut], frames[cut:]
 
 
 @torch.no_grad()
@@ -89,8 +95,7 @@ def train_probe(world_model: Any, replay: EpisodeReplay, steps: int = 1500, batc
         return probe, None
     device = next(world_model.parameters()).device
     probe.to(device)
-    train, test = split_episodes(replay, held_out)
-    frames, held = episode_frames(replay, train), episode_frames(replay, test)  # (N, 3, H, W), (M, 3, H, W)
+    frames, held = split_frames(replay, held_out)  # (N, 3, H, W), (M, 3, H, W)
     latents = encode_frames(world_model, frames, device)  # (N, *S) once: no gradient ever reaches E
     generator = torch.Generator().manual_seed(seed)
     optimizer = torch.optim.Adam(probe.parameters(), lr=lr)

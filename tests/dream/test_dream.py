@@ -17,7 +17,7 @@ from jedi.agent.agent import Agent
 from jedi.datamodules.replay import EpisodeReplay, replay_at_checkpoint
 from jedi.dream.contexts import sample_contexts
 from jedi.dream.fidelity import dream_metrics
-from jedi.dream.probe import Probe, train_probe
+from jedi.dream.probe import Probe, split_frames, train_probe
 from jedi.dream.rollout import dream
 from jedi.dream.strip import GAP, HEADER, LABEL, dream_strip, strip_cell
 from jedi.dream.video import CAPTION
@@ -211,6 +211,18 @@ def test_jedi_dream_writes_a_video_of_the_context_and_horizon_and_the_numbers(ca
     events = EventAccumulator(str(catch_run / "tensorboard"), size_guidance={"images": 0})
     events.Reload()
     assert "dream/last" in events.Tags()["images"]
+
+
+def test_the_probe_holds_out_whole_episodes_or_the_end_of_a_single_one(tmp_path):
+    replay = EpisodeReplay(tmp_path / "two")
+    fill(replay, [5, 9, 9])  # frame(e, t): channel 0 is the episode + 1, channel 1 the time
+    train, held = split_frames(replay, held_out=0.34)
+    assert set(train[:, 0, 0, 0].tolist()) == {1, 2} and set(held[:, 0, 0, 0].tolist()) == {3}  # episodes, whole
+    assert len(held) == 10  # the held-out episode's 9 steps and its first frame
+    single = EpisodeReplay(tmp_path / "one")
+    fill(single, [19], close_last=False)  # one unfinished episode of 20 frames
+    train, held = split_frames(single, held_out=0.1)
+    assert train[:, 1, 0, 0].tolist() == list(range(18)) and held[:, 1, 0, 0].tolist() == [18, 19]
 
 
 def test_a_cached_probe_of_another_decoder_layout_is_retrained_not_a_crash(loaded, tmp_path, capsys):

@@ -15,7 +15,7 @@ which makes it finish in seconds with a few explicit substitutions:
   game, the seed and the plugin (the doc's configs and flags choose them), with Catch's TINY_CATCH, and with the
   pixel plugin's sizes (PIXEL_SIZES) where the doc's configs select it; the shipped configs' other keys
   (periodic_checkpoint.every_n_epochs, the run directory) stay theirs;
-- `--episodes N` / `--record N` of `jedi evaluate` become 1, `jedi dream` trains a small probe (DREAM_ARGS);
+- `--episodes N` / `--record N` of `jedi evaluate` become 1, `jedi dream` trains a small probe (DREAM_ARGS, given or not);
 - a local `jedi ablate` grid of named games runs one seed (`--seeds 1`) with the same tiny sizes after `--`; a grid
   over a whole subset (`--games all|AO|HO`) is checked with `--dry-run`, which parses every variant's configs and
   the arguments after `--` as its fits would, and lists its cells;
@@ -106,6 +106,8 @@ RUN_SOURCES: list[tuple[str, str]] = [
      "--config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml"),
     (r"runs/wm-(\w+)", r"--config configs/atari_cpu.yaml --config configs/atari_cpu_world_model.yaml --data.game \1 "
                        r"--data.fixed_replay datasets/\1/train --trainer.default_root_dir runs/wm-\1"),  # atari_cpu.md
+    (r"runs/(KungFuMaster|Boxing|RoadRunner)-seed(\d+)",  # docs/atari_cpu.md's development games
+     r"--config configs/atari_cpu.yaml --data.game \1 --seed_everything \2"),
     (r"runs/(\w+)-seed(\d+)", r"--config configs/jedi.yaml --data.game \1 --seed_everything \2"),  # README, training.md
 ]
 # `--runs runs/` of `jedi report` and `jedi ablate --report` read these runs (one Agent-Optimal and one
@@ -496,7 +498,7 @@ def plan_dream(args: list[str], tiny_dir: Path) -> Plan:
     extra = [w for k, v in DREAM_ARGS.items() if k not in opts for w in (k, v)]
     ckpt = opts.get("--ckpt", ["last"])[0]
     out = f"{run}/dream/dream_{ckpt}"
-    return Plan([*JEDI, "dream", *args, *extra], fixtures=[run_fixture(run)],
+    return Plan([*JEDI, "dream", *replace_values(args, DREAM_ARGS), *extra], fixtures=[run_fixture(run)],
                 outputs=[f"{out}.png", f"{out}.json", f"{out}.[mg][pi][4f]"])  # .mp4, or .gif
 
 
