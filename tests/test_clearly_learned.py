@@ -114,3 +114,12 @@ def test_the_best_constant_action_is_the_best_screen_measured_again_on_the_test_
 def test_an_unknown_game_is_one_line_and_exit_2(capsys):
     assert rp.main(["--games", "Pongg"]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_malformed_scores_file_is_a_one_line_error_naming_it(tmp_path, capsys):
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "scores.json").write_text("[1, 2")
+    assert cl.main([str(tmp_path), "--references", str(tmp_path / "references.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(tmp_path / "run" / "scores.json") in err and "not JSON" in err
+    assert not (tmp_path / "references.json").exists()  # nothing measured, nothing written

@@ -28,16 +28,28 @@ def margin(game: str) -> float:
     return MARGIN * (g.human - g.random)
 
 
-def difference_lower_bound(run: Sequence[float], reference: Sequence[float], resamples: int = RESAMPLES,
-                           quantile: float = QUANTILE, seed: int = 0) -> float:
-    """The `quantile` of the bootstrap distribution of mean(run) - mean(reference), each sample resampled on its own."""
+def difference_means(run: Sequence[float], reference: Sequence[float], resamples: int = RESAMPLES,
+                     seed: int = 0) -> np.ndarray:
+    """The bootstrap distribution (resamples,) of mean(run) - mean(reference), each sample resampled on its own."""
     x, y = np.asarray(run, dtype=float), np.asarray(reference, dtype=float)  # (n,), (m,)
     if x.size == 0 or y.size == 0:
         raise ValueError("the rule needs at least one episode of the run and of the reference")
     rng = np.random.default_rng(seed)
     run_means = x[rng.integers(0, x.size, size=(resamples, x.size))].mean(axis=1)  # (resamples,)
     reference_means = y[rng.integers(0, y.size, size=(resamples, y.size))].mean(axis=1)  # (resamples,)
-    return float(np.quantile(run_means - reference_means, quantile))
+    return run_means - reference_means
+
+
+def difference_lower_bound(run: Sequence[float], reference: Sequence[float], resamples: int = RESAMPLES,
+                           quantile: float = QUANTILE, seed: int = 0) -> float:
+    """The `quantile` of the bootstrap distribution of mean(run) - mean(reference), each sample resampled on its own."""
+    return float(np.quantile(difference_means(run, reference, resamples, seed), quantile))
+
+
+def difference_interval(run: Sequence[float], other: Sequence[float], resamples: int = RESAMPLES,
+                        seed: int = 0) -> list[float]:
+    """The 95% interval (2.5% and 97.5% quantiles) of the bootstrap distribution of mean(run) - mean(other)."""
+    return [float(q) for q in np.quantile(difference_means(run, other, resamples, seed), [QUANTILE, 1 - QUANTILE])]
 
 
 def learned(game: str, returns: Sequence[float], references: Mapping[str, Sequence[float]]) -> dict[str, Any]:

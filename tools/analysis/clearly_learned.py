@@ -27,6 +27,7 @@ from jedi.scoring.learned import REFERENCES, learned, mean_ci
 from tools.analysis.reference_policies import mean_cell, measure_game, merged
 
 SCREEN_EPISODES, NUM_ENVS = 20, 8
+SCORE_KEYS = ("method", "game", "seed", "env_steps", "episode_returns")  # what the tables read of a scores.json
 
 
 def run_row(scores: dict[str, Any], references: dict[str, Any]) -> dict[str, Any]:
@@ -44,9 +45,19 @@ def run_row(scores: dict[str, Any], references: dict[str, Any]) -> dict[str, Any
 
 
 def find_scores(roots: Sequence[Path]) -> list[dict[str, Any]]:
-    """Every scores.json under the roots, in path order."""
+    """Every scores.json under the roots, in path order; a ValueError naming a file that is not a run's scores."""
     paths = sorted(p for root in roots for p in ([root] if root.is_file() else root.rglob("scores.json")))
-    return [json.loads(p.read_text()) for p in paths]
+    runs = []
+    for path in paths:
+        try:
+            scores = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise ValueError(f"{path}: not JSON ({err})") from None
+        lacking = [k for k in SCORE_KEYS if not isinstance(scores, dict) or k not in scores]
+        if lacking:
+            raise ValueError(f"{path}: not a run's scores (no {lacking[0]!r})")
+        runs.append(scores)
+    return runs
 
 
 def load_references(path: Path, games: Sequence[str], episodes: int) -> dict[str, Any]:
@@ -87,7 +98,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if missing:
         print(f"clearly_learned: error: no such file or directory: {missing[0]}", file=sys.stderr)
         return 2
-    runs = find_scores(a.roots)
+    try:
+        runs = find_scores(a.roots)
+    except ValueError as err:
+        print(f"clearly_learned: error: {err}", file=sys.stderr)
+        return 2
     if not runs:
         print(f"clearly_learned: error: no scores.json under {', '.join(map(str, a.roots))}", file=sys.stderr)
         return 2
