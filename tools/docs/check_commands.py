@@ -106,6 +106,8 @@ RUN_SOURCES: list[tuple[str, str]] = [
      "--config configs/breakout_world_model.yaml --config configs/breakout_world_model_pixel.yaml"),
     (r"runs/wm-(\w+)", r"--config configs/atari_cpu.yaml --config configs/atari_cpu_world_model.yaml --data.game \1 "
                        r"--data.fixed_replay datasets/\1/train --trainer.default_root_dir runs/wm-\1"),  # atari_cpu.md
+    (r"runs/pixel-(\w+)-seed(\d+)", r"--config configs/atari_cpu.yaml --config configs/ablations/pixel_diffusion.yaml "
+                                    r"--data.game \1 --seed_everything \2 --trainer.default_root_dir runs/pixel-\1-seed\2"),
     (r"runs/(KungFuMaster|Boxing|RoadRunner)-seed(\d+)",  # docs/atari_cpu.md's development games
      r"--config configs/atari_cpu.yaml --data.game \1 --seed_everything \2"),
     (r"runs/(\w+)-seed(\d+)", r"--config configs/jedi.yaml --data.game \1 --seed_everything \2"),  # README, training.md
