@@ -43,7 +43,8 @@ def test_each_game_and_seed_with_both_methods_is_a_row_with_the_difference(tmp_p
     rows = json.loads(capsys.readouterr().out)["pairs"]
     assert [(r["game"], r["seed"]) for r in rows] == [("KungFuMaster", 1), ("KungFuMaster", 2)]
     first, second = rows
-    assert first["difference"] == 700.0 and first["baseline_env_steps"] == 5_000 and first["difference_ci"][0] > 600
+    assert first["run"]["mean_return"] == 1000.0 and first["baseline"]["env_steps"] == 5_000
+    assert first["difference"] == 700.0 and first["difference_ci"][0] > 600
     assert second["difference"] == 0.0 and second["difference_ci"][0] < 0 < second["difference_ci"][1]
     assert cm.main([str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()

@@ -20,6 +20,7 @@ import numpy as np
 from jedi.games import canonical_game
 from jedi.scoring.learned import difference_interval, mean_ci
 from tools.analysis.clearly_learned import find_scores
+from tools.analysis.reference_policies import mean_cell
 
 
 def pairs(runs: list[dict[str, Any]], method: str, baseline: str) -> list[tuple[dict[str, Any], dict[str, Any]]]:
@@ -34,14 +35,18 @@ def pairs(runs: list[dict[str, Any]], method: str, baseline: str) -> list[tuple[
             if m == method and (baseline, game, seed) in by_key]
 
 
+def side(scores: dict[str, Any]) -> dict[str, Any]:
+    """One run of a pair: its method, env steps, mean return and the mean's 95% interval."""
+    x = scores["episode_returns"]
+    return {"method": scores["method"], "env_steps": scores["env_steps"], "mean_return": float(np.mean(x)),
+            "mean_ci": mean_ci(x)}
+
+
 def pair_row(run: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
-    """One game and seed: both runs' env steps, mean return and interval, and the interval of the difference."""
+    """One game and seed: both runs and the 95% interval of the difference of their mean returns."""
     x, y = run["episode_returns"], base["episode_returns"]
-    return {"game": canonical_game(run["game"]), "seed": int(run["seed"]),
-            "method": run["method"], "env_steps": run["env_steps"], "mean_return": float(np.mean(x)), "mean_ci": mean_ci(x),
-            "baseline": base["method"], "baseline_env_steps": base["env_steps"], "baseline_mean_return": float(np.mean(y)),
-            "baseline_mean_ci": mean_ci(y), "difference": float(np.mean(x) - np.mean(y)),
-            "difference_ci": difference_interval(x, y)}
+    return {"game": canonical_game(run["game"]), "seed": int(run["seed"]), "run": side(run), "baseline": side(base),
+            "difference": float(np.mean(x) - np.mean(y)), "difference_ci": difference_interval(x, y)}
 
 
 def table(rows: list[dict[str, Any]]) -> str:
@@ -49,11 +54,10 @@ def table(rows: list[dict[str, Any]]) -> str:
     lines = ["| game | seed | method: env steps, mean return [95% CI] | baseline: env steps, mean return [95% CI] "
              "| difference of means [95% CI] | above |", "|---|---|---|---|---|---|"]
     for r in rows:
-        ci, base_ci, diff_ci = r["mean_ci"], r["baseline_mean_ci"], r["difference_ci"]
-        lines.append(f"| {r['game']} | {r['seed']} | {r['method']}: {r['env_steps']:,}, {r['mean_return']:.1f} "
-                     f"[{ci[0]:.1f}, {ci[1]:.1f}] | {r['baseline']}: {r['baseline_env_steps']:,}, "
-                     f"{r['baseline_mean_return']:.1f} [{base_ci[0]:.1f}, {base_ci[1]:.1f}] | {r['difference']:.1f} "
-                     f"[{diff_ci[0]:.1f}, {diff_ci[1]:.1f}] | {'yes' if diff_ci[0] > 0 else 'no'} |")
+        low, high = r["difference_ci"]
+        cells = [f"{s['method']}: {s['env_steps']:,}, {mean_cell(s)}" for s in (r["run"], r["baseline"])]
+        lines.append(f"| {r['game']} | {r['seed']} | {' | '.join(cells)} | {r['difference']:.1f} [{low:.1f}, {high:.1f}] "
+                     f"| {'yes' if low > 0 else 'no'} |")
     return "\n".join(lines)
 
 
