@@ -53,13 +53,18 @@ def split_frames(replay: EpisodeReplay, held_out: float) -> tuple[torch.Tensor, 
     `held_out` fraction of its frames."""
     k = len(replay.lengths)
     if k >= 2:
-        cut = min(k - 1, max(1, int(round(k * (1 - held_out)))))
+        cut = kept(k, held_out)
         return episode_frames(replay, np.arange(cut)), episode_frames(replay, np.arange(cut, k))
     frames = episode_frames(replay, np.arange(k))  # (N, 3, H, W)
     if len(frames) < 2:
         raise ValueError("the probe decoder needs a replay of at least 2 frames (the last ones are held out)")
-    cut = min(len(frames) - 1, max(1, int(round(len(frames) * (1 - held_out)))))
+    cut = kept(len(frames), held_out)
     return frames[:cut], frames[cut:]
+
+
+def kept(n: int, held_out: float) -> int:
+    """How many of n items (episodes or frames) train the probe: all but the last `held_out` fraction, 1 to n - 1."""
+    return min(n - 1, max(1, int(round(n * (1 - held_out)))))
 
 
 @torch.no_grad()

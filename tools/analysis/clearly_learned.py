@@ -45,7 +45,11 @@ def run_row(scores: dict[str, Any], references: dict[str, Any]) -> dict[str, Any
 
 
 def find_scores(roots: Sequence[Path]) -> list[dict[str, Any]]:
-    """Every scores.json under the roots, in path order; a ValueError naming a file that is not a run's scores."""
+    """Every scores.json under the roots, in path order; a ValueError for a missing root, for no scores.json at all
+    and naming a file that is not a run's scores."""
+    missing = [str(r) for r in roots if not r.exists()]
+    if missing:
+        raise ValueError(f"no such file or directory: {missing[0]}")
     paths = sorted(p for root in roots for p in ([root] if root.is_file() else root.rglob("scores.json")))
     runs = []
     for path in paths:
@@ -57,6 +61,8 @@ def find_scores(roots: Sequence[Path]) -> list[dict[str, Any]]:
         if lacking:
             raise ValueError(f"{path}: not a run's scores (no {lacking[0]!r})")
         runs.append(scores)
+    if not runs:
+        raise ValueError(f"no scores.json under {', '.join(map(str, roots))}")
     return runs
 
 
@@ -94,17 +100,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="reference_policies.py's --out file (games it lacks are measured and added)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     a = p.parse_args(argv)
-    missing = [str(r) for r in a.roots if not r.exists()]
-    if missing:
-        print(f"clearly_learned: error: no such file or directory: {missing[0]}", file=sys.stderr)
-        return 2
     try:
         runs = find_scores(a.roots)
     except ValueError as err:
         print(f"clearly_learned: error: {err}", file=sys.stderr)
-        return 2
-    if not runs:
-        print(f"clearly_learned: error: no scores.json under {', '.join(map(str, a.roots))}", file=sys.stderr)
         return 2
     try:
         references = load_references(a.references, [canonical_game(s["game"]) for s in runs],

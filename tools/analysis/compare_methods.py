@@ -69,10 +69,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--baseline", default="PixelDiffusion", help="the method it is compared with (default PixelDiffusion)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     a = p.parse_args(argv)
-    missing = [str(r) for r in a.roots if not r.exists()]
-    if missing:
-        print(f"compare_methods: error: no such file or directory: {missing[0]}", file=sys.stderr)
-        return 2
     try:
         rows = [pair_row(run, base) for run, base in pairs(find_scores(a.roots), a.method, a.baseline)]
     except ValueError as err:
