@@ -65,6 +65,7 @@ class WorldModel(L.LightningModule):
     ) -> None:
         super().__init__()
         self.dynamics = dynamics
+        self.num_actions = num_actions
         cfg = reward_end or RewardEndConfig()
         self.reward_end = RewardEndModel(num_actions, dynamics.state_shape, cfg.channels, tuple(cfg.depths), cfg.cond_dim,
                                          cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
@@ -92,15 +93,20 @@ class WorldModel(L.LightningModule):
              generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, Any]:
         """One imagined step from states (B, n, *S) and their actions (B, n), the last one a_t taken at z_t:
         (z_next (B, *S), R's reward logits (B, 3), end logits (B, 2), R's next recurrent state)."""
-        z_t, a_t = states[:, -1], actions[:, -1]  # (B, *S), (B,)
         z_next = self.dynamics.imagine_step(states, actions, generator)  # (B, *S)
+        return z_next, *self.read_step(states[:, -1], actions[:, -1], z_next, r_state)
+
+    def read_step(self, z_t: torch.Tensor, a_t: torch.Tensor, z_next: torch.Tensor,
+                  r_state: Any = None) -> tuple[torch.Tensor, torch.Tensor, Any]:
+        """R's reading of one step z_t (B, *S), a_t (B,) -> z_next (B, *S), as imagination samples it: (reward logits
+        (B, 3), end logits (B, 2), R's next recurrent state); z_next is read only by the pair R."""
         nxt = z_next[:, None] if self.reward_end.pair else None
         reward_logits, end_logits, r_state = self.reward_end(z_t[:, None], a_t[:, None], nxt, r_state)  # (B, 1, 3), (B, 1, 2)
         reward_logits, end_logits = reward_logits[:, 0], end_logits[:, 0]  # (B, 3), (B, 2)
         if self.calibrate:
             reward_logits = reward_logits - log_mean_weights(self.reward_weights).to(reward_logits)  # (B, 3)
             end_logits = end_logits - log_mean_weights(self.end_weights).to(end_logits)  # (B, 2)
-        return z_next, reward_logits, end_logits, r_state
+        return reward_logits, end_logits, r_state
 
     def dynamics_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, float]]:
         """(loss, logs) of the dynamics model on a world-model batch."""
