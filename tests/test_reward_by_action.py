@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from jedi.agent.reward_by_action import data_rates, reward_by_action
+from jedi.agent.reward_by_action import data_rates, reward_by_action, spearman
 from jedi.datamodules.replay import EpisodeReplay
 from tools.analysis import reward_by_action as tool
 
@@ -42,6 +42,13 @@ class BurnIn:
         return torch.zeros(*z.shape[:2], 3), torch.zeros(*z.shape[:2], 2), None
 
 
+def test_spearman_ranks_ties_at_their_mean():
+    assert spearman([1, 2, 2, 3], [1, 2, 3, 4]) == pytest.approx(3 / np.sqrt(10))  # ranks 1, 2.5, 2.5, 4
+    assert spearman([3, 1, 2], [30, 10, 20]) == pytest.approx(1.0)
+    assert spearman([3, 1, 2], [10, 30, 20]) == pytest.approx(-1.0)
+    assert spearman([1, 1, 1], [1, 2, 3]) is None and spearman([1, 2], [1, 2]) is None
+
+
 def toy_world_model() -> SimpleNamespace:
     """A world model whose state is a frame's brightness and whose D moves it by the action; its R calls a step
     positive when given action 1 or when the outcome moved by 2 or more, else negative when the outcome did not
@@ -69,6 +76,7 @@ def test_each_reading_gives_the_action_through_r_d_both_or_neither(tmp_path):
     assert result["action_only"] == {"positive": approx([0, 1, 0]), "negative": approx([1, 0, 1])}
     assert result["real_outcome"] == {"positive": approx([0, 1, 0]), "negative": approx([0, 0, 0])}
     assert 0 < result["contexts"] <= 50 and result["data"]["steps"] == [20, 0, 0]
+    assert result["agreement"]["imagined"] is None  # one action taken: nothing to rank
 
 
 def test_no_contexts_is_an_error(tmp_path):

@@ -12,11 +12,14 @@ action a, R's mean probabilities of a positive and of a negative reward for that
 Beside them, `data`: the replay's rates of positive and negative rewards of the steps that took a. Where `imagined`
 follows `action_only` and `outcome_only` is flat, the policy climbs R's reading of the action, not a consequence D
 draws; where `imagined` ranks an action far above its `data` rate, the policy can climb what the game does not give.
+`agreement` is the rank correlation (Spearman's) across the actions the replay took between each reading's positive
+probability and the replay's positive rate.
 Only the pair R (`model.reward_end.pair`) reads the outcome; for R reading z_t alone `outcome_only` is flat by design.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -30,8 +33,9 @@ READINGS = ("imagined", "outcome_only", "action_only", "real_outcome")
 
 def data_rates(replay: EpisodeReplay, num_actions: int) -> dict[str, list[float | None]]:
     """Per action: the replay's steps that took it and the rates of positive and negative rewards among them."""
-    actions = np.concatenate([replay.episode(k)["action"] for k in range(len(replay.lengths))]).astype(np.int64)
-    rewards = np.concatenate([replay.episode(k)["reward"] for k in range(len(replay.lengths))])
+    episodes = [replay.episode(k) for k in range(len(replay.lengths))]
+    actions = np.concatenate([e["action"] for e in episodes]).astype(np.int64)  # (N,)
+    rewards = np.concatenate([e["reward"] for e in episodes])  # (N,)
     out: dict[str, list] = {"steps": [], "positive": [], "negative": []}
     for a in range(num_actions):
         took = actions == a
@@ -39,6 +43,23 @@ def data_rates(replay: EpisodeReplay, num_actions: int) -> dict[str, list[float 
         out["positive"].append(float((rewards[took] > 0).mean()) if took.any() else None)
         out["negative"].append(float((rewards[took] < 0).mean()) if took.any() else None)
     return out
+
+
+def average_ranks(x: np.ndarray) -> np.ndarray:
+    """1-based ranks of x, tied values sharing their mean rank."""
+    _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+    last = np.cumsum(counts)  # the rank of each distinct value's last copy
+    return (last - (counts - 1) / 2)[inverse]
+
+
+def spearman(x: Sequence[float], y: Sequence[float]) -> float | None:
+    """Spearman's rank correlation of x and y (ties at their mean rank); None for fewer than 3 values or a constant."""
+    if len(x) < 3:
+        return None
+    rx, ry = average_ranks(np.asarray(x, float)), average_ranks(np.asarray(y, float))
+    dx, dy = rx - rx.mean(), ry - ry.mean()
+    norm = np.sqrt((dx ** 2).sum() * (dy ** 2).sum())
+    return float((dx * dy).sum() / norm) if norm > 0 else None
 
 
 def sign_probabilities(world_model: Any, z_t: torch.Tensor, a_t: torch.Tensor, z_next: torch.Tensor,
@@ -52,7 +73,8 @@ def sign_probabilities(world_model: Any, z_t: torch.Tensor, a_t: torch.Tensor, z
 @torch.no_grad()
 def reward_by_action(world_model: Any, replay: EpisodeReplay, contexts: int = 400, seed: int = 0) -> dict[str, Any]:
     """Per action, R's positive and negative reward probabilities read the four ways of the module docstring, and
-    the replay's rates: {"actions", "contexts", "data": {...}, "<reading>": {"positive": [..], "negative": [..]}}."""
+    the replay's rates: {"actions", "contexts", "data": {...}, "<reading>": {"positive": [..], "negative": [..]},
+    "agreement": {"<reading>": Spearman's rho}}."""
     if contexts < 1:
         raise ValueError(f"contexts must be >= 1, got {contexts}")
     n, num_actions = world_model.dynamics.num_conditioning, world_model.num_actions
@@ -84,4 +106,7 @@ def reward_by_action(world_model: Any, replay: EpisodeReplay, contexts: int = 40
             positive, negative = sign_probabilities(world_model, z_t, action, nxt, r_state)
             out[reading]["positive"].append(positive)
             out[reading]["negative"].append(negative)
+    took = [a for a in range(num_actions) if out["data"]["steps"][a]]
+    out["agreement"] = {reading: spearman([out[reading]["positive"][a] for a in took],
+                                          [out["data"]["positive"][a] for a in took]) for reading in READINGS}
     return out

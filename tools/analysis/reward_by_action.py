@@ -42,7 +42,9 @@ def table(result: dict, meanings: Sequence[str]) -> str:
                      f"| {rate(im['positive'][a])} ({rate(im['negative'][a])}) "
                      f"| {rate(result['outcome_only']['positive'][a])} | {rate(result['action_only']['positive'][a])} "
                      f"| {rate(real['positive'][a])} ({rate(real['negative'][a])}) |")
-    return "\n".join(lines + ["", f"{result['contexts']} contexts"])
+    rho = ", ".join(f"{k.replace('_', ' ')} {rate(v)}" for k, v in result["agreement"].items())
+    return "\n".join(lines + ["", f"{result['contexts']} contexts; rank correlation with the replay's positive rate "
+                                   f"across the actions it took: {rho}"])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
