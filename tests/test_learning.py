@@ -57,6 +57,7 @@ def toy_world() -> SimpleNamespace:
     encode = lambda obs, mask=None: torch.randn(*obs.shape[:2], *STATE)  # noqa: E731
     world = SimpleNamespace(dynamics=dynamics, reward_end=Bandit(), encode=encode, calibrate=False)
     world.step = partial(WorldModel.step, world)  # the real imagined step (D, then R) over the toy parts
+    world.read_step = partial(WorldModel.read_step, world)
     return world
 
 

@@ -1,4 +1,4 @@
-"""The imagined reward per action, apart into R's action input and D's outcome (jedi/agent/reward_by_action.py)."""
+"""The imagined reward per action, apart into R's action input and D's outcome (jedi/dream/reward_by_action.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from jedi.agent.reward_by_action import data_rates, reward_by_action, spearman
 from jedi.datamodules.replay import EpisodeReplay
+from jedi.dream.reward_by_action import data_rates, reward_by_action, spearman
 from tools.analysis import reward_by_action as tool
 
 N = 4  # conditioning states

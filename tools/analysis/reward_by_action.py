@@ -1,5 +1,5 @@
 """Per action, the reward the world model's imagination gives it, apart into what R's action input and what D's
-drawing of the outcome contribute, beside the replay's own rates (`jedi.agent.reward_by_action`).
+drawing of the outcome contribute, beside the replay's own rates (`jedi.dream.reward_by_action`).
 
     python -m tools.analysis.reward_by_action runs/Boxing-seed1
     python -m tools.analysis.reward_by_action runs/Boxing-seed1 --ckpt epoch0050 --contexts 1000 --json
@@ -19,10 +19,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from jedi.agent.agent import Agent
-from jedi.agent.reward_by_action import reward_by_action
 from jedi.cli.dream import action_meanings
 from jedi.cli.fit import set_cpu_threads
 from jedi.datamodules.replay import replay_at_checkpoint
+from jedi.dream.reward_by_action import reward_by_action
 from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
 
 
