@@ -1,5 +1,7 @@
 """Imagination as DIAMOND's stream: shapes, restarts after terminations and truncations, persistence, gradients."""
 
+import math
+
 import pytest
 import torch
 from torch import nn
@@ -12,15 +14,17 @@ from tests.models.tiny import random_batch, tiny_dynamics
 
 
 class FixedLogits(nn.Module):
-    """Stands in for R's head so the test decides what R predicts: reward class +1, and termination or not."""
+    """Stands in for R's head so the test decides what R predicts: reward class +1 (or `reward_logits` over
+    -1, 0, +1), and termination or not."""
 
-    def __init__(self, terminate: bool) -> None:
+    def __init__(self, terminate: bool, reward_logits: tuple[float, float, float] = (-30.0, -30.0, 30.0)) -> None:
         super().__init__()
         self.terminate = terminate
+        self.reward_logits = reward_logits
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
         out = torch.full((*h.shape[:-1], 5), -30.0)
-        out[..., 2] = 30.0  # reward class 2 = +1
+        out[..., :3] = torch.tensor(self.reward_logits)  # reward classes 0, 1, 2 = -1, 0, +1
         out[..., 4 if self.terminate else 3] = 30.0  # end class 1 = terminated, 0 = not
         return out + 0 * h[..., :1]
 
@@ -74,6 +78,17 @@ def test_episodes_are_truncated_at_the_horizon_and_carry_on_across_updates():
     assert starts.given == 2 + 2 + 2
     returns = lambda_returns(first.reward, first.terminated, first.truncated, first.next_values, gamma=0.9)
     torch.testing.assert_close(returns[:, 2], 1 + 0.9 * first.next_values[:, 2])  # a truncation bootstraps fully
+
+
+def test_the_expected_reward_is_the_mean_of_the_sampled_one():
+    wm, ac = models()
+    wm.reward_end.head = FixedLogits(terminate=False, reward_logits=(0.0, 0.0, math.log(3.0)))  # P = 1/5, 1/5, 3/5
+    expected = ImaginationStream(8, horizon=15, expected_reward=True).rollout(wm, ac.net, CountingStarts(8), steps=4)
+    torch.testing.assert_close(expected.reward, torch.full((8, 4), 0.4))  # 3/5 - 1/5
+    torch.manual_seed(1)
+    sampled = ImaginationStream(500, horizon=15).rollout(wm, ac.net, CountingStarts(500), steps=4)
+    assert set(sampled.reward.unique().tolist()) == {-1.0, 0.0, 1.0}
+    assert abs(sampled.reward.mean().item() - 0.4) < 0.05  # 2,000 samples: the mean's std is 0.017
 
 
 def test_the_actor_critic_loss_reaches_only_the_actor_critic():

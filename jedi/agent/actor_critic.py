@@ -35,6 +35,9 @@ class ActorCriticConfig:
     gamma: float = 0.985
     lam: float = 0.95
     entropy_weight: float = 1e-3
+    # True: each imagined step's reward is R's expected reward P(+1) - P(-1) instead of a class sampled from R
+    # (DIAMOND's): the same λ-returns in expectation, without the noise of rare sampled rewards
+    expected_reward: bool = False
     value_weight: float = 1.0
     optim: OptimConfig = field(default_factory=actor_critic_optim_default)
 
@@ -65,7 +68,7 @@ class ActorCritic(L.LightningModule):
     def imagination(self, batch_size: int) -> ImaginationStream:
         """The run's stream of `batch_size` imagined rows (made on first use)."""
         if self.stream is None or self.stream.batch_size != batch_size:
-            self.stream = ImaginationStream(batch_size, self.config.horizon)
+            self.stream = ImaginationStream(batch_size, self.config.horizon, self.config.expected_reward)
         return self.stream
 
     def loss(self, world_model: WorldModel, starts: Starts, batch_size: int) -> tuple[torch.Tensor, dict[str, float]]:

@@ -31,9 +31,18 @@ class Imagined:
     actions: torch.Tensor  # (B, T) sampled actions
     values: torch.Tensor  # (B, T) V(s_t), with gradient
     next_values: torch.Tensor  # (B, T) V(s_{t+1}) before any restart of the row, detached: the bootstrap
-    reward: torch.Tensor  # (B, T) sampled rewards in {-1, 0, 1}
+    reward: torch.Tensor  # (B, T) sampled rewards in {-1, 0, 1}, or R's expected reward in [-1, 1]
     terminated: torch.Tensor  # (B, T) sampled terminations, 0/1
     truncated: torch.Tensor  # (B, T) the episode reached `horizon` steps, 0/1
+
+
+def imagined_reward(reward_logits: torch.Tensor, expected: bool) -> torch.Tensor:
+    """The reward of one imagined step from R's logits (B, 3) over {-1, 0, +1}: a sampled class (DIAMOND's), or
+    with `expected` its mean P(+1) - P(-1), the same in expectation without the sampling noise: (B,)."""
+    if expected:
+        p = reward_logits.softmax(-1)  # (B, 3)
+        return p[:, 2] - p[:, 0]
+    return Categorical(logits=reward_logits).sample().float() - 1
 
 
 def cycling_starts(batch: dict[str, Any]) -> Starts:
@@ -53,11 +62,12 @@ def cycling_starts(batch: dict[str, Any]) -> Starts:
 class ImaginationStream:
     """The persistent imagined batch: histories of `num_conditioning` states and actions, LSTM states, episode lengths."""
 
-    def __init__(self, batch_size: int, horizon: int) -> None:
+    def __init__(self, batch_size: int, horizon: int, expected_reward: bool = False) -> None:
         if horizon < 1:
             raise ValueError(f"the imagination horizon must be >= 1, got {horizon}")
         self.batch_size = batch_size
         self.horizon = horizon
+        self.expected_reward = expected_reward  # True: R's P(+1) - P(-1) instead of a sampled class
         self.state: dict[str, Any] | None = None  # None until the first rollout starts the rows
 
     def _begin(self, world_model: WorldModel, starts: Starts, n: int) -> tuple[torch.Tensor, torch.Tensor, Any]:
@@ -111,7 +121,7 @@ class ImaginationStream:
             s["a"][:, -1] = a_t  # the action at z_t is the policy's
             with torch.no_grad():
                 z_next, rew_logits, end_logits, s["r"] = world_model.step(s["z"], s["a"], s["r"])  # (B, *S)
-                reward = Categorical(logits=rew_logits).sample().float() - 1  # (B,)
+                reward = imagined_reward(rew_logits, self.expected_reward)  # (B,)
                 end = Categorical(logits=end_logits).sample()  # (B,)
             s["length"] += 1
             truncated = s["length"] >= self.horizon  # (B,)
