@@ -62,6 +62,12 @@ def test_a_command_of_a_kind_no_handler_knows_is_flagged_not_skipped():
     assert dc.classify("jedi ablate --launcher ray --address auto --variants jedi").startswith("skip: ")
 
 
+def test_a_tool_reads_the_tiny_run_s_last_checkpoint_for_the_one_it_names(tmp_path):
+    plan = dc.plan("python -m tools.analysis.policy_push runs/Boxing-seed1 --ckpt epoch0030 --updates 40", tmp_path)
+    assert plan.argv[2:] == ["tools.analysis.policy_push", "runs/Boxing-seed1", "--ckpt", "last", "--updates", "40"]
+    assert [f.dest for f in plan.fixtures] == ["runs/Boxing-seed1"]
+
+
 def test_a_fit_gets_the_tiny_sizes_after_the_docs_configs_and_keeps_the_docs_flags(tmp_path):
     plan = dc.plan("jedi fit --config configs/jedi.yaml --config configs/ablations/pixel_diffusion.yaml "
                    "--data.game Pong --seed_everything 2", tmp_path)

@@ -21,7 +21,8 @@ which makes it finish in seconds with a few explicit substitutions:
   the arguments after `--` as its fits would, and lists its cells;
 - what a command reads is made first: a run directory it names by the documented `jedi fit` that writes it
   (RUN_SOURCES, tiny, made once and copied), the input files it names (FILE_FIXTURES);
-- `python -m tools.<folder>.<script>` runs the checkout's tool (the checkout on PYTHONPATH).
+- `python -m tools.<folder>.<script>` runs the checkout's tool (the checkout on PYTHONPATH), a `--ckpt` it names
+  replaced by `last` (a tiny run has no `epoch0030`).
 
 What a `jedi fit` or `jedi evaluate` command's configs and flags amount to (its game, seed, plugin, run directory,
 periodic checkpoints) is jedi's own answer: the config its `--print_config` prints, parsed in this process
@@ -552,6 +553,7 @@ def plan_tool(args: list[str], tiny_dir: Path) -> Plan:
         rest = replace_values(rest, TINY_RECORD)
     elif module == LAB:  # D's updates on the tiny run's latents: a few
         rest = replace_values(rest, TINY_LAB)
+    rest = replace_values(rest, {"--ckpt": "last"})  # a tiny run's periodic checkpoints stop at its few epochs
     plan = Plan([sys.executable, "-m", module, *rest], env={"PYTHONPATH": str(ROOT)},
                 files=[] if module == RECORD else datasets(rest))
     for a in rest:

@@ -1,0 +1,78 @@
+"""What moves the policy in imagination: per action, the push its logit gets from the rewards, the values, the entropy.
+
+The actor-critic's policy loss is −mean((G_t − V(s_t)) log π(a_t | s_t)) − η mean(H(π(·|s_t))) over the B×T imagined
+steps of an update. Its descent direction on the logit of action b at one step is (G_t − V(s_t)) (1[a_t = b] − π_t(b))
+plus η ∂H/∂logit_b = −η π_t(b) (log π_t(b) + H_t). The λ-return G_t splits into the part the imagined rewards make,
+G_t − G⁰_t, G⁰_t the same λ-return with every reward set to 0, and the part the critic's bootstraps make, G⁰_t − V(s_t).
+`policy_push` averages each part's push over `updates` rollouts of the run's own imagination (the world model and the
+actor-critic frozen, nothing stepped): where the reward part favours an action the game does not reward
+(`jedi.dream.reward_by_action`), the policy climbs the world model's error.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from jedi.agent.imagination import ImaginationStream
+from jedi.datamodules.replay import EpisodeReplay
+from jedi.dream.contexts import sample_contexts
+from jedi.models.returns import lambda_returns
+
+PARTS = ("reward", "value", "entropy_bonus")
+
+
+def replay_starts(replay: EpisodeReplay, rng: np.random.Generator, length: int):
+    """Imagination starts from the replay: n real segments of `length` frames and the actions taken at them."""
+
+    def starts(n: int) -> dict[str, Any]:
+        c = sample_contexts(replay, rng, n, length, 1)
+        action = torch.cat([c.action, c.real_action[:, :1]], dim=1)  # (n, length): the last one is the policy's slot
+        return {"obs": c.obs, "action": action, "mask_obs": torch.ones(n, length, dtype=torch.bool)}
+
+    return starts
+
+
+def logit_push(advantage: torch.Tensor, actions: torch.Tensor, pi: torch.Tensor) -> torch.Tensor:
+    """mean over steps of advantage (B, T) x (1[a_t = b] - pi_t(b)): the policy term's descent direction per logit (A,)."""
+    onehot = torch.nn.functional.one_hot(actions, pi.shape[-1]).to(pi)  # (B, T, A)
+    return (advantage[..., None] * (onehot - pi)).mean((0, 1))
+
+
+def entropy_push(pi: torch.Tensor, entropy_weight: float) -> torch.Tensor:
+    """mean over steps of entropy_weight x dH/dlogit_b = -entropy_weight pi_b (log pi_b + H), per logit (A,)."""
+    log_pi = pi.clamp(min=1e-30).log()  # (B, T, A)
+    entropy = -(pi * log_pi).sum(-1, keepdim=True)  # (B, T, 1)
+    return (-entropy_weight * pi * (log_pi + entropy)).mean((0, 1))
+
+
+@torch.no_grad()
+def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, updates: int = 20, batch_size: int = 32,
+                segment_length: int | None = None, seed: int = 0) -> dict[str, Any]:
+    """Per action, over `updates` rollouts of a fresh imagination stream: the share of imagined steps that took it
+    and the mean push on its logit from the rewards, the values and the entropy bonus; with the mean policy entropy:
+    {"actions", "steps", "taken": [..], "entropy", "reward": [..], "value": [..], "entropy_bonus": [..]}."""
+    if updates < 1 or batch_size < 1:
+        raise ValueError(f"updates and batch_size must be >= 1, got {updates} and {batch_size}")
+    cfg = actor_critic.config
+    length = segment_length or world_model.dynamics.num_conditioning
+    starts = replay_starts(replay, np.random.default_rng(seed), length)
+    stream = ImaginationStream(batch_size, cfg.horizon, cfg.expected_reward)
+    torch.manual_seed(seed)  # the policy's and R's samples
+    pushes = {part: torch.zeros(world_model.num_actions) for part in PARTS}
+    taken, entropy = torch.zeros(world_model.num_actions), 0.0
+    for _ in range(updates):
+        traj = stream.rollout(world_model, actor_critic.net, starts, cfg.backup_every or cfg.horizon)
+        returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
+        no_reward = lambda_returns(torch.zeros_like(traj.reward), traj.terminated, traj.truncated, traj.next_values,
+                                   cfg.gamma, cfg.lam)  # (B, T) G⁰: the bootstraps' part alone
+        pi = traj.logits.float().softmax(-1)  # (B, T, A)
+        pushes["reward"] += logit_push(returns - no_reward, traj.actions, pi)
+        pushes["value"] += logit_push(no_reward - traj.values, traj.actions, pi)
+        pushes["entropy_bonus"] += entropy_push(pi, cfg.entropy_weight)
+        taken += torch.bincount(traj.actions.flatten(), minlength=pi.shape[-1]).float()
+        entropy += float(-(pi * pi.clamp(min=1e-30).log()).sum(-1).mean())
+    return {"actions": world_model.num_actions, "steps": int(taken.sum()), "taken": (taken / taken.sum()).tolist(),
+            "entropy": entropy / updates, **{part: (push / updates).tolist() for part, push in pushes.items()}}

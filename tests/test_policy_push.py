@@ -1,0 +1,75 @@
+"""What pushes the policy's logits in imagination (jedi/dream/policy_push.py): the pushes are the loss's own
+gradients, and a reward given to one action pushes that action's logit up."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from torch.distributions import Categorical
+
+from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent.world_model import RewardEndConfig, WorldModel
+from jedi.datamodules.replay import EpisodeReplay
+from jedi.dream.policy_push import entropy_push, logit_push, policy_push
+from tests.models.tiny import FRAME, tiny_dynamics
+from tools.analysis import policy_push as tool
+
+
+def test_the_pushes_are_the_descent_directions_of_the_policy_loss_on_the_logits():
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(4, 5, 6, generator=g, requires_grad=True)  # (B, T, A)
+    actions, advantage = torch.randint(0, 6, (4, 5), generator=g), torch.randn(4, 5, generator=g)
+    dist = Categorical(logits=logits)
+    policy = (-dist.log_prob(actions) * advantage).mean()
+    grad, = torch.autograd.grad(policy, logits)  # (B, T, A)
+    pi = logits.detach().softmax(-1)
+    torch.testing.assert_close(logit_push(advantage, actions, pi), -grad.sum((0, 1)))
+    bonus = -0.01 * Categorical(logits=logits).entropy().mean()  # the loss's entropy term
+    grad, = torch.autograd.grad(bonus, logits)
+    torch.testing.assert_close(entropy_push(pi, 0.01), -grad.sum((0, 1)))
+
+
+def replay_of_random_play(tmp_path, steps: int = 40) -> EpisodeReplay:
+    """One episode of random frames and actions, no reward."""
+    rng = np.random.default_rng(0)
+    replay = EpisodeReplay(tmp_path / "replay", (FRAME, FRAME, 3))
+    replay.start_episode(rng.integers(0, 256, (FRAME, FRAME, 3), dtype=np.uint8))
+    for t in range(steps):
+        replay.add_step(int(rng.integers(0, 3)), 0.0, t == steps - 1, False,
+                        rng.integers(0, 256, (FRAME, FRAME, 3), dtype=np.uint8))
+    return replay
+
+
+def models(expected_reward: bool) -> tuple[WorldModel, ActorCritic]:
+    torch.manual_seed(0)
+    wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
+    ac = ActorCritic(3, (4, 8, 8), ActorCriticConfig(lstm_dim=16, horizon=5, expected_reward=expected_reward))
+    return wm, ac
+
+
+@pytest.mark.parametrize("expected_reward", [False, True])
+def test_a_reward_for_one_action_pushes_that_action_alone_up(tmp_path, expected_reward):
+    wm, ac = models(expected_reward)
+
+    def read_step(z_t, a_t, z_next, r_state):  # R: +1 for action 2, 0 otherwise, never an end
+        logits = torch.full((len(a_t), 3), -30.0)
+        logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
+        logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
+        end = torch.tensor([30.0, -30.0]).expand(len(a_t), 2)
+        return logits, end, r_state
+
+    wm.read_step = read_step
+    result = policy_push(wm, ac, replay_of_random_play(tmp_path), updates=4, batch_size=16)
+    reward = result["reward"]
+    assert reward[2] > 0 and reward[0] < 0 and reward[1] < 0
+    assert result["steps"] == 4 * 16 * 5 and sum(result["taken"]) == pytest.approx(1.0)
+    assert result["entropy"] == pytest.approx(np.log(3), abs=1e-3)  # DIAMOND's zero-initialised heads: uniform
+    assert max(abs(x) for x in result["entropy_bonus"]) < 1e-6  # the uniform policy is the entropy's maximum
+
+
+def test_the_tool_reports_a_missing_checkpoint_in_one_line(tmp_path, capsys):
+    (tmp_path / "checkpoints").mkdir()
+    assert tool.main([str(tmp_path), "--ckpt", "epoch0040"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("policy_push: error:") and "\n" not in err
