@@ -13,17 +13,11 @@ part of the loss (×1e4; positive: the update makes the action likelier).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
-from jedi.agent.agent import Agent
-from jedi.cli.dream import action_meanings
-from jedi.cli.fit import set_cpu_threads
-from jedi.datamodules.replay import replay_at_checkpoint
 from jedi.dream.policy_push import PARTS, policy_push
-from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
+from tools.analysis._run_checkpoint import add_run_arguments, measure_and_print
 
 
 def table(result: dict, meanings: Sequence[str]) -> str:
@@ -41,24 +35,16 @@ def table(result: dict, meanings: Sequence[str]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Measure a run's policy push per action; print the table (or JSON)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("run", type=Path, help="a run directory (checkpoints/, replay/)")
-    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints by name, or a path (default last)")
+    add_run_arguments(p)
     p.add_argument("--updates", type=int, default=20, help="imagination rollouts averaged over")
     p.add_argument("--batch-size", type=int, default=32, help="imagined rows per rollout (the CPU setting's)")
     p.add_argument("--seed", type=int, default=0, help="the starts', the policy's and R's seed")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args(argv)
-    set_cpu_threads()
-    try:
-        ckpt = checkpoint_path(a.run, a.ckpt)
-        replay = replay_at_checkpoint(a.run, load_checkpoint_file(ckpt))
-        agent = Agent.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True).eval()
-        result = policy_push(agent.world_model, agent.actor_critic, replay, a.updates, a.batch_size, seed=a.seed)
-    except (CheckpointError, ValueError, FileNotFoundError) as err:
-        print(f"policy_push: error: {err}", file=sys.stderr)
-        return 2
-    print(json.dumps(result, indent=1) if a.json else table(result, action_meanings(a.run)))
-    return 0
+
+    def measure(agent, replay):
+        return policy_push(agent.world_model, agent.actor_critic, replay, a.updates, a.batch_size, seed=a.seed)
+
+    return measure_and_print("policy_push", a, measure, table)
 
 
 if __name__ == "__main__":

@@ -13,17 +13,11 @@ of the real action), and on the encoded real next frame.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
-from jedi.agent.agent import Agent
-from jedi.cli.dream import action_meanings
-from jedi.cli.fit import set_cpu_threads
-from jedi.datamodules.replay import replay_at_checkpoint
 from jedi.dream.reward_by_action import reward_by_action
-from jedi.run.checkpoints import CheckpointError, checkpoint_path, load_checkpoint_file
+from tools.analysis._run_checkpoint import add_run_arguments, measure_and_print
 
 
 def rate(value: float | None) -> str:
@@ -50,23 +44,15 @@ def table(result: dict, meanings: Sequence[str]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Read a run's world model per action; print the table (or JSON)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("run", type=Path, help="a run directory (checkpoints/, replay/)")
-    p.add_argument("--ckpt", default="last", help="a checkpoint in RUN/checkpoints by name, or a path (default last)")
+    add_run_arguments(p)
     p.add_argument("--contexts", type=int, default=400, help="real contexts sampled from the replay")
     p.add_argument("--seed", type=int, default=0, help="the contexts' and D's noise seed")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
     a = p.parse_args(argv)
-    set_cpu_threads()
-    try:
-        ckpt = checkpoint_path(a.run, a.ckpt)
-        replay = replay_at_checkpoint(a.run, load_checkpoint_file(ckpt))
-        agent = Agent.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True).eval()
-        result = reward_by_action(agent.world_model, replay, a.contexts, a.seed)
-    except (CheckpointError, ValueError, FileNotFoundError) as err:
-        print(f"reward_by_action: error: {err}", file=sys.stderr)
-        return 2
-    print(json.dumps(result, indent=1) if a.json else table(result, action_meanings(a.run)))
-    return 0
+
+    def measure(agent, replay):
+        return reward_by_action(agent.world_model, replay, a.contexts, a.seed)
+
+    return measure_and_print("reward_by_action", a, measure, table)
 
 
 if __name__ == "__main__":
