@@ -11,7 +11,7 @@ from torch.distributions import Categorical
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
 from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.datamodules.replay import EpisodeReplay
-from jedi.dream.policy_push import entropy_push, logit_push, policy_push
+from jedi.dream.policy_push import entropy_push, episode_steps, logit_push, policy_push
 from tests.models.tiny import FRAME, tiny_dynamics
 from tools.analysis import policy_push as tool
 
@@ -27,7 +27,14 @@ def test_the_pushes_are_the_descent_directions_of_the_policy_loss_on_the_logits(
     torch.testing.assert_close(logit_push(advantage, actions, pi), -grad.sum((0, 1)))
     bonus = -0.01 * Categorical(logits=logits).entropy().mean()  # the loss's entropy term
     grad, = torch.autograd.grad(bonus, logits)
-    torch.testing.assert_close(entropy_push(pi, 0.01), -grad.sum((0, 1)))
+    torch.testing.assert_close(entropy_push(logits.detach().log_softmax(-1), 0.01), -grad.sum((0, 1)))
+
+
+def test_episode_steps_count_from_the_rows_earlier_steps_and_restart_after_an_end():
+    ended = torch.tensor([[0, 1, 0, 0, 1], [1, 0, 0, 1, 0]], dtype=torch.bool)  # (B, T)
+    steps, after = episode_steps(ended, torch.tensor([0, 2]))
+    assert steps.tolist() == [[1, 2, 1, 2, 3], [3, 1, 2, 3, 1]]
+    assert after.tolist() == [0, 1]
 
 
 def replay_of_random_play(tmp_path, steps: int = 40) -> EpisodeReplay:
@@ -66,6 +73,19 @@ def test_a_reward_for_one_action_pushes_that_action_alone_up(tmp_path, expected_
     assert result["steps"] == 4 * 16 * 5 and sum(result["taken"]) == pytest.approx(1.0)
     assert result["entropy"] == pytest.approx(np.log(3), abs=1e-3)  # DIAMOND's zero-initialised heads: uniform
     assert max(abs(x) for x in result["entropy_bonus"]) < 1e-6  # the uniform policy is the entropy's maximum
+    by_step = np.array(result["reward_by_step"])  # (H, A): the rewards of each imagined step, summing to the whole
+    assert by_step.shape == (5, 3)
+    np.testing.assert_allclose(by_step.sum(0), reward, atol=1e-7)
+    assert (by_step[:, 2] > 0).all()  # each step's reward is the reward of its own action 2: every step pushes it up
+
+
+def test_with_a_horizon_of_one_every_reward_is_the_first_steps(tmp_path):
+    wm, _ = models(False)
+    torch.manual_seed(0)
+    ac = ActorCritic(3, (4, 8, 8), ActorCriticConfig(lstm_dim=16, horizon=1, backup_every=3))
+    result = policy_push(wm, ac, replay_of_random_play(tmp_path), updates=2, batch_size=8)
+    assert np.array(result["reward_by_step"]).shape == (1, 3)
+    np.testing.assert_allclose(result["reward_by_step"][0], result["reward"], atol=1e-7)
 
 
 def test_the_tool_reports_a_missing_checkpoint_in_one_line(tmp_path, capsys):

@@ -6,7 +6,8 @@ plus η ∂H/∂logit_b = −η π_t(b) (log π_t(b) + H_t). The λ-return G_t s
 G_t − G⁰_t, G⁰_t the same λ-return with every reward set to 0, and the part the critic's bootstraps make, G⁰_t − V(s_t).
 `policy_push` averages each part's push over `updates` rollouts of the run's own imagination (the world model and the
 actor-critic frozen, nothing stepped): where the reward part favours an action the game does not reward
-(`jedi.dream.reward_by_action`), the policy climbs the world model's error.
+(`jedi.dream.reward_by_action`), the policy climbs the world model's error. The reward part splits further, exactly
+(λ-returns are linear in the rewards), by the imagined step k = 1..horizon of its episode at which each reward came.
 """
 
 from __future__ import annotations
@@ -41,19 +42,31 @@ def logit_push(advantage: torch.Tensor, actions: torch.Tensor, pi: torch.Tensor)
     return (advantage[..., None] * (onehot - pi)).mean((0, 1))
 
 
-def entropy_push(pi: torch.Tensor, entropy_weight: float) -> torch.Tensor:
+def entropy_push(log_pi: torch.Tensor, entropy_weight: float) -> torch.Tensor:
     """mean over steps of entropy_weight x dH/dlogit_b = -entropy_weight pi_b (log pi_b + H), per logit (A,)."""
-    log_pi = pi.clamp(min=1e-30).log()  # (B, T, A)
+    pi = log_pi.exp()  # (B, T, A)
     entropy = -(pi * log_pi).sum(-1, keepdim=True)  # (B, T, 1)
     return (-entropy_weight * pi * (log_pi + entropy)).mean((0, 1))
+
+
+def episode_steps(ended: torch.Tensor, start: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each step's place k = 1, 2, ... in its imagined episode (B, T), from the rows' steps taken before the rollout
+    `start` (B,) and where episodes ended (B, T) bool; with the rows' steps taken after it (B,)."""
+    k, out = start.clone(), []
+    for t in range(ended.shape[1]):
+        k = k + 1
+        out.append(k)
+        k = torch.where(ended[:, t], torch.zeros_like(k), k)
+    return torch.stack(out, dim=1), k
 
 
 @torch.no_grad()
 def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, updates: int = 20, batch_size: int = 32,
                 segment_length: int | None = None, seed: int = 0) -> dict[str, Any]:
     """Per action, over `updates` rollouts of a fresh imagination stream: the share of imagined steps that took it
-    and the mean push on its logit from the rewards, the values and the entropy bonus; with the mean policy entropy:
-    {"actions", "steps", "taken": [..], "entropy", "reward": [..], "value": [..], "entropy_bonus": [..]}."""
+    and the mean push on its logit from the rewards, the values and the entropy bonus; the reward push split by the
+    imagined step (1..horizon) whose reward it is; with the mean policy entropy: {"actions", "steps", "taken": [..],
+    "entropy", "reward": [..], "value": [..], "entropy_bonus": [..], "reward_by_step": [[..] per step]}."""
     if updates < 1 or batch_size < 1:
         raise ValueError(f"updates and batch_size must be >= 1, got {updates} and {batch_size}")
     cfg = actor_critic.config
@@ -61,18 +74,27 @@ def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, upda
     starts = replay_starts(replay, np.random.default_rng(seed), length)
     stream = ImaginationStream(batch_size, cfg.horizon, cfg.expected_reward)
     torch.manual_seed(seed)  # the policy's and R's samples
-    pushes = {part: torch.zeros(world_model.num_actions) for part in PARTS}
-    taken, entropy = torch.zeros(world_model.num_actions), 0.0
+    num_actions = world_model.num_actions
+    pushes = {part: torch.zeros(num_actions) for part in PARTS}
+    by_step = torch.zeros(cfg.horizon, num_actions)  # (H, A) the reward push from rewards of imagined step k
+    taken, entropy, place = torch.zeros(num_actions), 0.0, torch.zeros(batch_size, dtype=torch.long)
     for _ in range(updates):
         traj = stream.rollout(world_model, actor_critic.net, starts, cfg.backup_every or cfg.horizon)
-        returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
-        no_reward = lambda_returns(torch.zeros_like(traj.reward), traj.terminated, traj.truncated, traj.next_values,
-                                   cfg.gamma, cfg.lam)  # (B, T) G⁰: the bootstraps' part alone
-        pi = traj.logits.float().softmax(-1)  # (B, T, A)
-        pushes["reward"] += logit_push(returns - no_reward, traj.actions, pi)
+
+        def g(reward: torch.Tensor) -> torch.Tensor:
+            return lambda_returns(reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
+
+        no_reward = g(torch.zeros_like(traj.reward))  # (B, T) G⁰: the bootstraps' part alone
+        log_pi = traj.logits.float().log_softmax(-1)  # (B, T, A)
+        pi = log_pi.exp()
+        pushes["reward"] += logit_push(g(traj.reward) - no_reward, traj.actions, pi)
         pushes["value"] += logit_push(no_reward - traj.values, traj.actions, pi)
-        pushes["entropy_bonus"] += entropy_push(pi, cfg.entropy_weight)
-        taken += torch.bincount(traj.actions.flatten(), minlength=pi.shape[-1]).float()
-        entropy += float(-(pi * pi.clamp(min=1e-30).log()).sum(-1).mean())
-    return {"actions": world_model.num_actions, "steps": int(taken.sum()), "taken": (taken / taken.sum()).tolist(),
-            "entropy": entropy / updates, **{part: (push / updates).tolist() for part, push in pushes.items()}}
+        pushes["entropy_bonus"] += entropy_push(log_pi, cfg.entropy_weight)
+        steps, place = episode_steps((traj.terminated + traj.truncated) > 0, place)  # (B, T)
+        for k in range(cfg.horizon):
+            by_step[k] += logit_push(g(traj.reward * (steps == k + 1)) - no_reward, traj.actions, pi)
+        taken += torch.bincount(traj.actions.flatten(), minlength=num_actions).float()
+        entropy += float(-(pi * log_pi).sum(-1).mean())
+    return {"actions": num_actions, "steps": int(taken.sum()), "taken": (taken / taken.sum()).tolist(),
+            "entropy": entropy / updates, **{part: (push / updates).tolist() for part, push in pushes.items()},
+            "reward_by_step": (by_step / updates).tolist()}

@@ -15,7 +15,10 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
+from jedi.agent.agent import Agent
+from jedi.datamodules.replay import EpisodeReplay
 from jedi.dream.reward_by_action import reward_by_action
 from tools.analysis._run_checkpoint import add_run_arguments, measure_and_print
 
@@ -49,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="the contexts' and D's noise seed")
     a = p.parse_args(argv)
 
-    def measure(agent, replay):
+    def measure(agent: Agent, replay: EpisodeReplay) -> dict[str, Any]:
         return reward_by_action(agent.world_model, replay, a.contexts, a.seed)
 
     return measure_and_print("reward_by_action", a, measure, table)
