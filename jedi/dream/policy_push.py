@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from jedi.agent.imagination import ImaginationStream
+from jedi.agent.actor_critic import ActorCriticConfig
+from jedi.agent.imagination import ImaginationStream, Imagined
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.dream.contexts import sample_contexts
 from jedi.models.returns import lambda_returns
@@ -60,6 +61,11 @@ def episode_steps(ended: torch.Tensor, start: torch.Tensor) -> tuple[torch.Tenso
     return torch.stack(out, dim=1), k
 
 
+def returns_of(traj: Imagined, reward: torch.Tensor, cfg: ActorCriticConfig) -> torch.Tensor:
+    """The λ-returns (B, T) of the rollout `traj` with its rewards replaced by `reward` (B, T)."""
+    return lambda_returns(reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
+
+
 @torch.no_grad()
 def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, updates: int = 20, batch_size: int = 32,
                 segment_length: int | None = None, seed: int = 0) -> dict[str, Any]:
@@ -80,19 +86,15 @@ def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, upda
     taken, entropy, place = torch.zeros(num_actions), 0.0, torch.zeros(batch_size, dtype=torch.long)
     for _ in range(updates):
         traj = stream.rollout(world_model, actor_critic.net, starts, cfg.backup_every or cfg.horizon)
-
-        def g(reward: torch.Tensor) -> torch.Tensor:
-            return lambda_returns(reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
-
-        no_reward = g(torch.zeros_like(traj.reward))  # (B, T) G⁰: the bootstraps' part alone
+        no_reward = returns_of(traj, torch.zeros_like(traj.reward), cfg)  # (B, T) G⁰: the bootstraps' part alone
         log_pi = traj.logits.float().log_softmax(-1)  # (B, T, A)
         pi = log_pi.exp()
-        pushes["reward"] += logit_push(g(traj.reward) - no_reward, traj.actions, pi)
+        pushes["reward"] += logit_push(returns_of(traj, traj.reward, cfg) - no_reward, traj.actions, pi)
         pushes["value"] += logit_push(no_reward - traj.values, traj.actions, pi)
         pushes["entropy_bonus"] += entropy_push(log_pi, cfg.entropy_weight)
         steps, place = episode_steps((traj.terminated + traj.truncated) > 0, place)  # (B, T)
         for k in range(cfg.horizon):
-            by_step[k] += logit_push(g(traj.reward * (steps == k + 1)) - no_reward, traj.actions, pi)
+            by_step[k] += logit_push(returns_of(traj, traj.reward * (steps == k + 1), cfg) - no_reward, traj.actions, pi)
         taken += torch.bincount(traj.actions.flatten(), minlength=num_actions).float()
         entropy += float(-(pi * log_pi).sum(-1).mean())
     return {"actions": num_actions, "steps": int(taken.sum()), "taken": (taken / taken.sum()).tolist(),
