@@ -75,6 +75,7 @@ def test_episodes_are_truncated_at_the_horizon_and_carry_on_across_updates():
     assert first.truncated[:, 2].eq(1).all() and first.truncated.sum() == 2 and not first.terminated.any()
     second = stream.rollout(wm, ac.net, starts, steps=4)  # lengths carry on: 1 after the first update, so 3 at step 1
     assert second.truncated[:, 1].eq(1).all() and second.truncated.sum() == 2
+    assert first.step.tolist() == [[1, 2, 3, 1]] * 2 and second.step.tolist() == [[2, 3, 1, 2]] * 2
     assert starts.given == 2 + 2 + 2
     returns = lambda_returns(first.reward, first.terminated, first.truncated, first.next_values, gamma=0.9)
     torch.testing.assert_close(returns[:, 2], 1 + 0.9 * first.next_values[:, 2])  # a truncation bootstraps fully

@@ -11,7 +11,8 @@ from torch.distributions import Categorical
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
 from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.datamodules.replay import EpisodeReplay
-from jedi.dream.policy_push import entropy_push, episode_steps, logit_push, policy_push
+from jedi.dream.policy_push import entropy_push, logit_push, policy_push
+from jedi.models.actor_critic_loss import actor_critic_loss
 from tests.models.tiny import FRAME, tiny_dynamics
 from tools.analysis import policy_push as tool
 
@@ -28,13 +29,11 @@ def test_the_pushes_are_the_descent_directions_of_the_policy_loss_on_the_logits(
     bonus = -0.01 * Categorical(logits=logits).entropy().mean()  # the loss's entropy term
     grad, = torch.autograd.grad(bonus, logits)
     torch.testing.assert_close(entropy_push(logits.detach().log_softmax(-1), 0.01), -grad.sum((0, 1)))
-
-
-def test_episode_steps_count_from_the_rows_earlier_steps_and_restart_after_an_end():
-    ended = torch.tensor([[0, 1, 0, 0, 1], [1, 0, 0, 1, 0]], dtype=torch.bool)  # (B, T)
-    steps, after = episode_steps(ended, torch.tensor([0, 2]))
-    assert steps.tolist() == [[1, 2, 1, 2, 3], [3, 1, 2, 3, 1]]
-    assert after.tolist() == [0, 1]
+    mask = torch.rand(4, 5, generator=g) < 0.5  # (B, T) the policy's steps (policy_steps)
+    loss, _ = actor_critic_loss(logits, actions, torch.zeros(4, 5), advantage, 0.01, 0.0, mask)
+    grad, = torch.autograd.grad(loss, logits)
+    pushed = logit_push(advantage, actions, pi, mask) + entropy_push(logits.detach().log_softmax(-1), 0.01, mask)
+    torch.testing.assert_close(pushed, -grad.sum((0, 1)))
 
 
 def replay_of_random_play(tmp_path, steps: int = 40) -> EpisodeReplay:
@@ -55,18 +54,20 @@ def models(expected_reward: bool) -> tuple[WorldModel, ActorCritic]:
     return wm, ac
 
 
+def rewards_action_2(z_t, a_t, z_next, r_state):
+    """R: +1 for action 2, 0 otherwise, never an end (R's logits over {-1, 0, +1} and {continue, end})."""
+    logits = torch.full((len(a_t), 3), -30.0)
+    logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
+    logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
+    end = torch.tensor([30.0, -30.0]).expand(len(a_t), 2)
+    return logits, end, r_state
+
+
 @pytest.mark.parametrize("expected_reward", [False, True])
 def test_a_reward_for_one_action_pushes_that_action_alone_up(tmp_path, expected_reward):
     wm, ac = models(expected_reward)
 
-    def read_step(z_t, a_t, z_next, r_state):  # R: +1 for action 2, 0 otherwise, never an end
-        logits = torch.full((len(a_t), 3), -30.0)
-        logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
-        logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
-        end = torch.tensor([30.0, -30.0]).expand(len(a_t), 2)
-        return logits, end, r_state
-
-    wm.read_step = read_step
+    wm.read_step = rewards_action_2
     result = policy_push(wm, ac, replay_of_random_play(tmp_path), updates=4, batch_size=16)
     reward = result["reward"]
     assert reward[2] > 0 and reward[0] < 0 and reward[1] < 0
@@ -93,3 +94,14 @@ def test_the_tool_reports_a_missing_checkpoint_in_one_line(tmp_path, capsys):
     assert tool.main([str(tmp_path), "--ckpt", "epoch0040"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("policy_push: error:") and "\n" not in err
+
+
+def test_the_policy_steps_are_the_first_of_each_imagined_episode(tmp_path):
+    wm, _ = models(False)
+    wm.read_step = rewards_action_2  # no imagined episode ends before the horizon
+    torch.manual_seed(0)
+    ac = ActorCritic(3, (4, 8, 8), ActorCriticConfig(lstm_dim=16, horizon=5, policy_steps=2))
+    result = policy_push(wm, ac, replay_of_random_play(tmp_path), updates=2, batch_size=8)
+    assert result["steps"] == 2 * 8 * 2  # of each update's 5 steps per row (one episode), the first 2
+    with pytest.raises(ValueError, match="policy_steps"):
+        ActorCriticConfig(policy_steps=0)

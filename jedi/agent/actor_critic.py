@@ -9,7 +9,7 @@ import lightning as L
 import torch
 from torch import nn
 
-from jedi.agent.imagination import ImaginationStream, Starts
+from jedi.agent.imagination import ImaginationStream, Imagined, Starts
 from jedi.agent.optim import Optim, OptimConfig, component_optimizer
 from jedi.agent.world_model import WorldModel
 from jedi.models.actor_critic_loss import actor_critic_loss
@@ -38,8 +38,16 @@ class ActorCriticConfig:
     # True: each imagined step's reward is R's expected reward P(+1) - P(-1) instead of a class sampled from R
     # (DIAMOND's): the same λ-returns in expectation, without the noise of rare sampled rewards
     expected_reward: bool = False
+    # the policy and entropy terms train on the first `policy_steps` steps of each imagined episode only, the critic
+    # on every step; None: every step (DIAMOND's). The later steps' states and R's readings of them drift furthest
+    # from the real game the policy acts in (docs/atari_cpu.md, "What moves the policy")
+    policy_steps: int | None = None
     value_weight: float = 1.0
     optim: OptimConfig = field(default_factory=actor_critic_optim_default)
+
+    def __post_init__(self) -> None:
+        if self.policy_steps is not None and self.policy_steps < 1:
+            raise ValueError(f"actor_critic.policy_steps must be >= 1 or null, got {self.policy_steps}")
 
 
 def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tuple[nn.Module | None, int]:
@@ -52,6 +60,11 @@ def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tu
     shrink = 2 ** sum(bool(d) for d in downsample)
     encoder = nn.Sequential(Encoder(c, channels, downsample, clamp=None), nn.Flatten())
     return encoder, channels[-1] * (h // shrink) * (w // shrink)
+
+
+def policy_mask(traj: Imagined, config: ActorCriticConfig) -> torch.Tensor | None:
+    """The imagined steps (B, T) the policy term trains on: those at places <= `policy_steps`; None: every step."""
+    return None if config.policy_steps is None else traj.step <= config.policy_steps
 
 
 class ActorCritic(L.LightningModule):
@@ -76,7 +89,8 @@ class ActorCritic(L.LightningModule):
         cfg = self.config
         traj = self.imagination(batch_size).rollout(world_model, self.net, starts, cfg.backup_every or cfg.horizon)
         returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
-        loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, cfg.entropy_weight, cfg.value_weight)
+        loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, cfg.entropy_weight,
+                                       cfg.value_weight, policy_mask(traj, cfg))
         logs["imagined_reward"] = traj.reward.mean().item()
         logs["imagined_lambda_return"] = returns.mean().item()
         logs["imagined_termination"] = traj.terminated.mean().item()

@@ -34,6 +34,7 @@ class Imagined:
     reward: torch.Tensor  # (B, T) sampled rewards in {-1, 0, 1}, or R's expected reward in [-1, 1]
     terminated: torch.Tensor  # (B, T) sampled terminations, 0/1
     truncated: torch.Tensor  # (B, T) the episode reached `horizon` steps, 0/1
+    step: torch.Tensor  # (B, T) the step's place 1, 2, ..., horizon in its imagined episode
 
 
 def imagined_reward(reward_logits: torch.Tensor, expected: bool) -> torch.Tensor:
@@ -113,7 +114,7 @@ class ImaginationStream:
         s = self.state = self._on(next(actor_critic.parameters()).device)
         hx = tuple(h.detach() for h in s["ac"])
         out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "final", "reward",
-                                                              "terminated", "truncated")}
+                                                              "terminated", "truncated", "step")}
         for _ in range(steps):
             z_t = s["z"][:, -1]  # (B, *S)
             logits, value, hx = actor_critic(z_t, hx)  # (B, A), (B,)
@@ -124,7 +125,8 @@ class ImaginationStream:
                 reward = imagined_reward(rew_logits, self.expected_reward)  # (B,)
                 end = Categorical(logits=end_logits).sample()  # (B,)
             s["length"] += 1
-            truncated = s["length"] >= self.horizon  # (B,)
+            step = s["length"].clone()  # (B,) before a restart sets it to 0
+            truncated = step >= self.horizon  # (B,)
             s["z"] = torch.cat([s["z"][:, 1:], z_next[:, None]], dim=1)  # (B, k, *S)
             s["a"] = torch.cat([s["a"][:, 1:], s["a"][:, :1]], dim=1)  # (B, k), the last slot is set next step
             dead = end.bool() | truncated  # (B,)
@@ -133,7 +135,7 @@ class ImaginationStream:
                 with torch.no_grad():
                     _, final[dead], _ = actor_critic(z_next[dead], (hx[0][dead], hx[1][dead]))
                 hx = self._restart(dead, world_model, actor_critic, starts, hx)
-            for key, v in zip(out, (logits, a_t, value, final, reward, end.float(), truncated.float()), strict=True):
+            for key, v in zip(out, (logits, a_t, value, final, reward, end.float(), truncated.float(), step), strict=True):
                 out[key].append(v)
         with torch.no_grad():
             _, last, _ = actor_critic(s["z"][:, -1], hx)  # (B,) V after the last step, recurrent state unchanged

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from jedi.agent.actor_critic import ActorCriticConfig
+from jedi.agent.actor_critic import ActorCriticConfig, policy_mask
 from jedi.agent.imagination import ImaginationStream, Imagined
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.dream.contexts import sample_contexts
@@ -37,28 +37,26 @@ def replay_starts(replay: EpisodeReplay, rng: np.random.Generator, length: int):
     return starts
 
 
-def logit_push(advantage: torch.Tensor, actions: torch.Tensor, pi: torch.Tensor) -> torch.Tensor:
-    """mean over steps of advantage (B, T) x (1[a_t = b] - pi_t(b)): the policy term's descent direction per logit (A,)."""
+def step_mean(x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    """The mean of x (B, T, A) over the steps where mask (B, T) is true (every step if None), as the loss takes it: (A,)."""
+    weight = x.new_ones(x.shape[:2]) if mask is None else mask.to(x)  # (B, T)
+    return (x * weight[..., None]).sum((0, 1)) / weight.sum().clamp(min=1.0)
+
+
+def logit_push(advantage: torch.Tensor, actions: torch.Tensor, pi: torch.Tensor,
+               mask: torch.Tensor | None = None) -> torch.Tensor:
+    """mean over the policy's steps of advantage (B, T) x (1[a_t = b] - pi_t(b)): the policy term's descent direction
+    per logit (A,)."""
     onehot = torch.nn.functional.one_hot(actions, pi.shape[-1]).to(pi)  # (B, T, A)
-    return (advantage[..., None] * (onehot - pi)).mean((0, 1))
+    return step_mean(advantage[..., None] * (onehot - pi), mask)
 
 
-def entropy_push(log_pi: torch.Tensor, entropy_weight: float) -> torch.Tensor:
-    """mean over steps of entropy_weight x dH/dlogit_b = -entropy_weight pi_b (log pi_b + H), per logit (A,)."""
+def entropy_push(log_pi: torch.Tensor, entropy_weight: float, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """mean over the policy's steps of entropy_weight x dH/dlogit_b = -entropy_weight pi_b (log pi_b + H), per logit
+    (A,)."""
     pi = log_pi.exp()  # (B, T, A)
     entropy = -(pi * log_pi).sum(-1, keepdim=True)  # (B, T, 1)
-    return (-entropy_weight * pi * (log_pi + entropy)).mean((0, 1))
-
-
-def episode_steps(ended: torch.Tensor, start: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Each step's place k = 1, 2, ... in its imagined episode (B, T), from the rows' steps taken before the rollout
-    `start` (B,) and where episodes ended (B, T) bool; with the rows' steps taken after it (B,)."""
-    k, out = start.clone(), []
-    for t in range(ended.shape[1]):
-        k = k + 1
-        out.append(k)
-        k = torch.where(ended[:, t], torch.zeros_like(k), k)
-    return torch.stack(out, dim=1), k
+    return step_mean(-entropy_weight * pi * (log_pi + entropy), mask)
 
 
 def returns_of(traj: Imagined, reward: torch.Tensor, cfg: ActorCriticConfig) -> torch.Tensor:
@@ -69,7 +67,8 @@ def returns_of(traj: Imagined, reward: torch.Tensor, cfg: ActorCriticConfig) -> 
 @torch.no_grad()
 def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, updates: int = 20, batch_size: int = 32,
                 segment_length: int | None = None, seed: int = 0) -> dict[str, Any]:
-    """Per action, over `updates` rollouts of a fresh imagination stream: the share of imagined steps that took it
+    """Per action, over `updates` rollouts of a fresh imagination stream, on the steps the policy term trains on
+    (`policy_steps`): the share of imagined steps that took it
     and the mean push on its logit from the rewards, the values and the entropy bonus; the reward push split by the
     imagined step (1..horizon) whose reward it is; with the mean policy entropy: {"actions", "steps", "taken": [..],
     "entropy", "reward": [..], "value": [..], "entropy_bonus": [..], "reward_by_step": [[..] per step]}."""
@@ -83,20 +82,22 @@ def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, upda
     num_actions = world_model.num_actions
     pushes = {part: torch.zeros(num_actions) for part in PARTS}
     by_step = torch.zeros(cfg.horizon, num_actions)  # (H, A) the reward push from rewards of imagined step k
-    taken, entropy, place = torch.zeros(num_actions), 0.0, torch.zeros(batch_size, dtype=torch.long)
+    taken, entropy = torch.zeros(num_actions), 0.0
     for _ in range(updates):
         traj = stream.rollout(world_model, actor_critic.net, starts, cfg.backup_every or cfg.horizon)
         no_reward = returns_of(traj, torch.zeros_like(traj.reward), cfg)  # (B, T) G⁰: the bootstraps' part alone
         log_pi = traj.logits.float().log_softmax(-1)  # (B, T, A)
         pi = log_pi.exp()
-        pushes["reward"] += logit_push(returns_of(traj, traj.reward, cfg) - no_reward, traj.actions, pi)
-        pushes["value"] += logit_push(no_reward - traj.values, traj.actions, pi)
-        pushes["entropy_bonus"] += entropy_push(log_pi, cfg.entropy_weight)
-        steps, place = episode_steps((traj.terminated + traj.truncated) > 0, place)  # (B, T)
+        mask = policy_mask(traj, cfg)  # (B, T) the steps the policy term trains on, None: all
+        pushes["reward"] += logit_push(returns_of(traj, traj.reward, cfg) - no_reward, traj.actions, pi, mask)
+        pushes["value"] += logit_push(no_reward - traj.values, traj.actions, pi, mask)
+        pushes["entropy_bonus"] += entropy_push(log_pi, cfg.entropy_weight, mask)
         for k in range(cfg.horizon):
-            by_step[k] += logit_push(returns_of(traj, traj.reward * (steps == k + 1), cfg) - no_reward, traj.actions, pi)
-        taken += torch.bincount(traj.actions.flatten(), minlength=num_actions).float()
-        entropy += float(-(pi * log_pi).sum(-1).mean())
+            only_k = returns_of(traj, traj.reward * (traj.step == k + 1), cfg)  # (B, T) step k's rewards alone
+            by_step[k] += logit_push(only_k - no_reward, traj.actions, pi, mask)
+        trained = traj.actions if mask is None else traj.actions[mask]
+        taken += torch.bincount(trained.flatten(), minlength=num_actions).float()
+        entropy += float(step_mean(-(pi * log_pi).sum(-1, keepdim=True), mask))
     return {"actions": num_actions, "steps": int(taken.sum()), "taken": (taken / taken.sum()).tolist(),
             "entropy": entropy / updates, **{part: (push / updates).tolist() for part, push in pushes.items()},
             "reward_by_step": (by_step / updates).tolist()}

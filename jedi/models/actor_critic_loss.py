@@ -13,16 +13,20 @@ def actor_critic_loss(
     returns: torch.Tensor,
     entropy_weight: float = 1e-3,
     value_weight: float = 1.0,
+    policy_mask: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """(loss, logs) for logits (B, T, A), actions (B, T), values V(s_t) (B, T) and λ-returns (B, T), means over B x T.
+    """(loss, logs) for logits (B, T, A), actions (B, T), values V(s_t) (B, T) and λ-returns (B, T), means over B x T;
+    the policy and entropy terms' means over the steps where `policy_mask` (B, T) is true, if given (0 where none is).
 
     The advantage G_t - V(s_t) is detached (no gradient into the critic through the policy term) and the
     returns are targets only (no gradient through the imagined rollout).
     """
     returns = returns.detach()
     dist = Categorical(logits=logits)
-    entropy = dist.entropy().mean()
-    policy = (-dist.log_prob(actions) * (returns - values).detach()).mean()
+    weight = torch.ones_like(values) if policy_mask is None else policy_mask.to(values)  # (B, T)
+    count = weight.sum().clamp(min=1.0)
+    entropy = (dist.entropy() * weight).sum() / count
+    policy = (-dist.log_prob(actions) * (returns - values).detach() * weight).sum() / count
     value = value_weight * torch.nn.functional.mse_loss(values, returns)
     loss = policy - entropy_weight * entropy + value
     logs = {"loss_policy": policy.item(), "entropy": entropy.item(), "loss_value": value.item(), "loss": loss.item()}

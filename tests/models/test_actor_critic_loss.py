@@ -54,3 +54,15 @@ def test_every_imagined_step_counts_equally_in_the_means():
     assert logs["loss_value"] == 0.5 * (1 + 9) / 2  # weighted MSE over both steps (DIAMOND's F.mse_loss)
     torch.testing.assert_close(values.grad, torch.tensor([[-0.5, -1.5]]))  # 0.5 * 2 (V - G) / 2
     torch.testing.assert_close(logits.grad[0, 1], 3 * logits.grad[0, 0][[1, 0, 2]])  # advantages 1 and 3
+
+
+def test_a_policy_mask_keeps_the_policy_and_entropy_terms_to_its_steps_and_the_value_term_to_all():
+    g = torch.Generator().manual_seed(0)
+    logits, actions = torch.randn(3, 4, 5, generator=g), torch.randint(0, 5, (3, 4), generator=g)
+    values, returns = torch.randn(3, 4, generator=g), torch.randn(3, 4, generator=g)
+    mask = torch.tensor([[1, 0, 0, 1], [1, 1, 0, 0], [0, 0, 0, 1]], dtype=torch.bool)  # (B, T)
+    _, masked = actor_critic_loss(logits, actions, values, returns, 0.01, 1.0, mask)
+    _, kept = actor_critic_loss(logits[mask][None], actions[mask][None], values[mask][None], returns[mask][None], 0.01, 1.0)
+    _, full = actor_critic_loss(logits, actions, values, returns, 0.01, 1.0)
+    assert abs(masked["loss_policy"] - kept["loss_policy"]) < 1e-6 and abs(masked["entropy"] - kept["entropy"]) < 1e-6
+    assert masked["loss_value"] == full["loss_value"] and masked["loss_policy"] != full["loss_policy"]
