@@ -27,6 +27,9 @@ class RewardEndConfig:
     pair: bool = False  # True: DIAMOND's (z_t, z_{t+1}) input instead of the paper's z_t
     downsample: bool = False  # True: halve the resolution between levels (DIAMOND's pixel R)
     attention: bool = True  # two self-attention residual blocks at the end (DIAMOND's R, kept by the paper)
+    # False: R does not read the step's action (with `pair`, R(z_t, z_t+1)): an imagined reward is then what D's
+    # outcome shows, never R's prior for the action where D's outcome is unclear (docs/atari_cpu.md); True: DIAMOND's
+    action_input: bool = True
     # fraction of each R batch whose states after the first num_conditioning are D's open-loop imagination under the
     # segment's actions instead of E's latents (no gradient into D): R learns to read the states imagination feeds
     # it, as MuZero trains its reward head on unrolled states; 0: R reads E's latents only (the paper's)
@@ -68,7 +71,7 @@ class WorldModel(L.LightningModule):
         self.num_actions = num_actions
         cfg = reward_end or RewardEndConfig()
         self.reward_end = RewardEndModel(num_actions, dynamics.state_shape, cfg.channels, tuple(cfg.depths), cfg.cond_dim,
-                                         cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention)
+                                         cfg.lstm_dim, cfg.pair, cfg.downsample, cfg.attention, cfg.action_input)
         if not 0.0 <= cfg.imagined_fraction <= 1.0:
             raise ValueError(f"model.reward_end.imagined_fraction is a fraction of the batch, got {cfg.imagined_fraction}")
         if cfg.balance < 0:

@@ -14,7 +14,8 @@ LSTMState = tuple[torch.Tensor, torch.Tensor]  # (h, c), each (1, B, hidden)
 class RewardEndModel(nn.Module):
     """Logits of the reward class {-1, 0, 1} and of termination for each step of a latent sequence.
 
-    `pair=False` (the paper's algorithm) reads (z_t, a_t); `pair=True` (DIAMOND's) reads (z_t, z_{t+1}, a_t).
+    `pair=False` (the paper's algorithm) reads (z_t, a_t); `pair=True` (DIAMOND's) reads (z_t, z_{t+1}, a_t);
+    `action_input=False` drops a_t (every step conditioned on action 0's embedding): R reads the states alone.
     `depths[i]` residual blocks per level, then two self-attention residual blocks (`attention`, DIAMOND's and
     the paper's); DIAMOND's pixel R also halves the resolution between levels (`downsample`), which the paper removes.
     """
@@ -30,10 +31,11 @@ class RewardEndModel(nn.Module):
         pair: bool = False,
         downsample: bool = False,
         attention: bool = True,
+        action_input: bool = True,
     ) -> None:
         super().__init__()
         c, h, w = state_shape
-        self.pair = pair
+        self.pair, self.action_input = pair, action_input
         self.act_emb = nn.Embedding(num_actions, cond_dim)
         self.conv_in = conv3x3(2 * c if pair else c, channels)
         self.downsamples = nn.ModuleList(Downsample(channels) if downsample and level else nn.Identity()
@@ -52,7 +54,7 @@ class RewardEndModel(nn.Module):
         """z (B, T, C, H, W), actions (B, T)[, z_next (B, T, C, H, W)] -> reward logits (B, T, 3), end logits (B, T, 2), state."""
         b, t = actions.shape
         x = torch.cat([z, z_next], dim=2) if self.pair else z  # (B, T, C', H, W)
-        cond = self.act_emb(actions).flatten(0, 1)  # (B T, cond_dim)
+        cond = self.act_emb(actions if self.action_input else torch.zeros_like(actions)).flatten(0, 1)  # (B T, cond_dim)
         x = self.conv_in(x.flatten(0, 1))  # (B T, channels, H, W)
         for down, level in zip(self.downsamples, self.levels, strict=True):
             x = down(x)  # (B T, channels, H', W')

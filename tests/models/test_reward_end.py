@@ -59,6 +59,18 @@ def test_the_action_conditions_the_prediction():
     assert not torch.allclose(r(z, torch.tensor([[0]]))[0], r(z, torch.tensor([[3]]))[0])
 
 
+def test_without_the_action_input_the_prediction_does_not_depend_on_the_action():
+    torch.manual_seed(0)
+    r = RewardEndModel(4, (4, 8, 8), channels=8, depths=(1,), cond_dim=8, lstm_dim=16, pair=True, action_input=False)
+    for p in r.parameters():
+        torch.nn.init.normal_(p, 0, 0.3)
+    z, nxt = torch.randn(1, 2, 4, 8, 8), torch.randn(1, 2, 4, 8, 8)
+    reward, end, _ = r(z, torch.tensor([[0, 1]]), nxt)
+    reward3, end3, _ = r(z, torch.tensor([[3, 2]]), nxt)
+    assert torch.equal(reward, reward3) and torch.equal(end, end3)
+    assert not torch.allclose(reward, r(z, torch.tensor([[0, 1]]), torch.randn(1, 2, 4, 8, 8))[0])  # the states count
+
+
 def test_balanced_cross_entropy_weights_each_example_by_its_class_frequency_to_the_power_minus_balance():
     from jedi.models.reward_end import balanced_cross_entropy
 
