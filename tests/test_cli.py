@@ -63,6 +63,18 @@ def test_a_parse_error_is_one_line_and_a_hint_exit_2_and_writes_nothing(args, li
     assert not run.exists()
 
 
+@pytest.mark.parametrize(("args", "line"), [
+    (("--model.actor_critic.policy_steps", "0"), "invalid value: actor_critic.policy_steps must be >= 1 or null, got 0"),
+    (("--model.reward_end.balance", "-1"), "invalid value: model.reward_end.balance is an exponent >= 0, got -1.0"),
+])
+def test_a_value_a_config_class_refuses_is_one_line_and_a_hint_exit_2(args, line, tmp_path, jedi_main):
+    status, out, err = jedi_main("fit", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path / "run"), *args)
+    assert status == 2
+    first, hint = err.strip().splitlines()[-2:]
+    assert first == f"jedi fit: error: {line}" and hint == "jedi fit --help lists every key"
+    assert "Traceback" not in err
+
+
 def test_options_are_never_abbreviated(tmp_path, jedi_main):
     """`--episode` would have been taken as `--episodes` (argparse's allow_abbrev)."""
     status, out, err = jedi_main("evaluate", "--config", str(DEBUG), "--trainer.default_root_dir", str(tmp_path),

@@ -84,6 +84,17 @@ class SaveRunConfig(SaveConfigCallback):
         self.already_saved = True
 
 
+def innermost_value_error(error: ValueError) -> str:
+    """The message of the first ValueError in `error`'s chain (jsonargparse re-raises a refusal as "Does not validate
+    against any of the Union subtypes"), on one line."""
+    first, cause = error, error.__cause__ or error.__context__
+    while cause is not None:
+        if isinstance(cause, ValueError):
+            first = cause
+        cause = cause.__cause__ or cause.__context__
+    return " ".join(str(first).split())
+
+
 class JediCLI(CheckpointHparamsErrors, LightningCLI):
     """The Agent fitted on the online replay, with the collector, checkpoints, progress line and final evaluation.
 
@@ -100,6 +111,14 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
         except (CheckpointWriteError, StorageFullError, OSError) as e:
             e.run_root = self.run_root
             raise
+
+    def instantiate_classes(self) -> None:
+        """LightningCLI's; a value a config class or a model refuses (a ValueError as it is built) is a ConfigError
+        of the innermost refusal's message, one line."""
+        try:
+            super().instantiate_classes()
+        except ValueError as e:
+            raise ConfigError(f"invalid value: {innermost_value_error(e)}") from None
 
     @staticmethod
     def subcommands() -> dict[str, set[str]]:
