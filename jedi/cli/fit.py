@@ -113,11 +113,14 @@ class JediCLI(CheckpointHparamsErrors, LightningCLI):
             raise
 
     def instantiate_classes(self) -> None:
-        """LightningCLI's; a value a config class or a model refuses (a ValueError as it is built) is a ConfigError
-        of the innermost refusal's message, one line."""
+        """LightningCLI's; a value a config class or a model refuses (a plain ValueError as it is built) is a
+        ConfigError of the innermost refusal's message, one line; the project's own errors (CompileError,
+        PhaseError, ...: ValueError's subclasses) go on to `main` as they are."""
         try:
             super().instantiate_classes()
         except ValueError as e:
+            if type(e) is not ValueError:
+                raise
             raise ConfigError(f"invalid value: {innermost_value_error(e)}") from None
 
     @staticmethod
