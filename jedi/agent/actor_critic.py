@@ -42,12 +42,24 @@ class ActorCriticConfig:
     # on every step; None: every step (DIAMOND's). The later steps' states and R's readings of them drift furthest
     # from the real game the policy acts in (docs/atari_cpu.md, "What moves the policy")
     policy_steps: int | None = None
+    # the entropy bonus as a floor: while the policy's entropy is below `entropy_floor` x log(num_actions), the
+    # entropy weight rises (log weight += entropy_floor_rate x the shortfall / log(num_actions) per update), and it
+    # falls back towards `entropy_weight`, never below, above it; None: the fixed `entropy_weight` (DIAMOND's). A
+    # policy may concentrate on a few actions, not collapse on one (docs/atari_cpu.md, "A policy spread over actions")
+    entropy_floor: float | None = None
+    entropy_floor_rate: float = 1.0
+    entropy_weight_max: float = 0.1
     value_weight: float = 1.0
     optim: OptimConfig = field(default_factory=actor_critic_optim_default)
 
     def __post_init__(self) -> None:
         if self.policy_steps is not None and self.policy_steps < 1:
             raise ValueError(f"actor_critic.policy_steps must be >= 1 or null, got {self.policy_steps}")
+        if self.entropy_floor is not None and not 0.0 < self.entropy_floor < 1.0:
+            raise ValueError(f"actor_critic.entropy_floor must be in (0, 1) or null, got {self.entropy_floor}")
+        if self.entropy_floor is not None and not 0.0 < self.entropy_weight <= self.entropy_weight_max:
+            raise ValueError("actor_critic.entropy_floor needs 0 < entropy_weight <= entropy_weight_max, got "
+                             f"{self.entropy_weight} and {self.entropy_weight_max}")
 
 
 def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tuple[nn.Module | None, int]:
@@ -60,6 +72,15 @@ def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tu
     shrink = 2 ** sum(bool(d) for d in downsample)
     encoder = nn.Sequential(Encoder(c, channels, downsample, clamp=None), nn.Flatten())
     return encoder, channels[-1] * (h // shrink) * (w // shrink)
+
+
+def adapted_entropy_weight(weight: float, entropy: float, num_actions: int, config: ActorCriticConfig) -> float:
+    """The entropy weight after one update at policy entropy `entropy` (nats): raised by exp(rate x shortfall) while
+    below the floor, lowered so above it, within [entropy_weight, entropy_weight_max]."""
+    log_a = math.log(num_actions)
+    shortfall = config.entropy_floor - entropy / log_a  # > 0: below the floor, as a fraction of log(num_actions)
+    adapted = weight * math.exp(config.entropy_floor_rate * shortfall)
+    return min(max(adapted, config.entropy_weight), config.entropy_weight_max)
 
 
 def policy_mask(traj: Imagined, config: ActorCriticConfig) -> torch.Tensor | None:
@@ -77,6 +98,13 @@ class ActorCritic(L.LightningModule):
         encoder, in_features = state_encoder(state_shape, self.config)
         self.net = ActorCriticNet(num_actions, in_features, self.config.lstm_dim, encoder)
         self.stream: ImaginationStream | None = None
+        self.num_actions = num_actions
+        if self.config.entropy_floor is not None:  # the adapted weight, in the checkpoint so that a resume goes on
+            self.register_buffer("entropy_weight_adapted", torch.tensor(self.config.entropy_weight))
+
+    def current_entropy_weight(self) -> float:
+        """The entropy bonus's weight for the next update: the adapted one with `entropy_floor`, else `entropy_weight`."""
+        return float(self.entropy_weight_adapted) if self.config.entropy_floor is not None else self.config.entropy_weight
 
     def imagination(self, batch_size: int) -> ImaginationStream:
         """The run's stream of `batch_size` imagined rows (made on first use)."""
@@ -85,12 +113,17 @@ class ActorCritic(L.LightningModule):
         return self.stream
 
     def loss(self, world_model: WorldModel, starts: Starts, batch_size: int) -> tuple[torch.Tensor, dict[str, float]]:
-        """The next `backup_every` imagined steps (world model frozen), then REINFORCE with a value baseline + value loss."""
+        """The next `backup_every` imagined steps (world model frozen), then REINFORCE with a value baseline + value loss;
+        with `entropy_floor`, the entropy weight is adapted to this update's entropy for the next one."""
         cfg = self.config
         traj = self.imagination(batch_size).rollout(world_model, self.net, starts, cfg.backup_every or cfg.horizon)
         returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
-        loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, cfg.entropy_weight,
+        weight = self.current_entropy_weight()
+        loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, weight,
                                        cfg.value_weight, policy_mask(traj, cfg))
+        if cfg.entropy_floor is not None:
+            self.entropy_weight_adapted.fill_(adapted_entropy_weight(weight, logs["entropy"], self.num_actions, cfg))
+            logs["entropy_weight"] = weight
         logs["imagined_reward"] = traj.reward.mean().item()
         logs["imagined_lambda_return"] = returns.mean().item()
         logs["imagined_termination"] = traj.terminated.mean().item()

@@ -91,7 +91,7 @@ def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, upda
         mask = policy_mask(traj, cfg)  # (B, T) the steps the policy term trains on, None: all
         pushes["reward"] += logit_push(returns_of(traj, traj.reward, cfg) - no_reward, traj.actions, pi, mask)
         pushes["value"] += logit_push(no_reward - traj.values, traj.actions, pi, mask)
-        pushes["entropy_bonus"] += entropy_push(log_pi, cfg.entropy_weight, mask)
+        pushes["entropy_bonus"] += entropy_push(log_pi, actor_critic.current_entropy_weight(), mask)
         for k in range(cfg.horizon):
             only_k = returns_of(traj, traj.reward * (traj.step == k + 1), cfg)  # (B, T) step k's rewards alone
             by_step[k] += logit_push(only_k - no_reward, traj.actions, pi, mask)

@@ -1,0 +1,81 @@
+"""The entropy floor (`model.actor_critic.entropy_floor`): the entropy weight rises while the policy's entropy is
+below the floor and falls back to `entropy_weight` above it; a run's adapted weight is in its checkpoint."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig, adapted_entropy_weight
+from jedi.agent.imagination import cycling_starts
+from jedi.agent.world_model import RewardEndConfig, WorldModel
+from tests.models.tiny import FRAME, tiny_dynamics
+
+
+def test_the_weight_moves_by_the_exponential_of_the_shortfall_within_its_bounds():
+    cfg = ActorCriticConfig(entropy_weight=1e-3, entropy_floor=0.5, entropy_floor_rate=2.0, entropy_weight_max=0.1)
+    log_a = math.log(18)
+    assert adapted_entropy_weight(1e-3, 0.25 * log_a, 18, cfg) == pytest.approx(1e-3 * math.exp(2.0 * 0.25))
+    assert adapted_entropy_weight(0.05, 0.75 * log_a, 18, cfg) == pytest.approx(0.05 * math.exp(-2.0 * 0.25))
+    assert adapted_entropy_weight(1.2e-3, log_a, 18, cfg) == 1e-3  # never below entropy_weight
+    assert adapted_entropy_weight(0.09, 0.0, 18, cfg) == 0.1  # never above entropy_weight_max
+    assert adapted_entropy_weight(0.02, 0.5 * log_a, 18, cfg) == pytest.approx(0.02)  # at the floor: unchanged
+
+
+@pytest.mark.parametrize("kwargs", [{"entropy_floor": 0.0}, {"entropy_floor": 1.0},
+                                    {"entropy_floor": 0.5, "entropy_weight": 0.5, "entropy_weight_max": 0.1}])
+def test_a_floor_outside_its_range_is_refused(kwargs):
+    with pytest.raises(ValueError, match="entropy_floor"):
+        ActorCriticConfig(**kwargs)
+
+
+def rewards_action_2(z_t, a_t, z_next, r_state):
+    """R: +1 for action 2, 0 otherwise, never an end (logits over {-1, 0, +1} and {continue, end})."""
+    logits = torch.full((len(a_t), 3), -30.0)
+    logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
+    logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
+    return logits, torch.tensor([30.0, -30.0]).expand(len(a_t), 2), r_state
+
+
+def train(floor: float | None, updates: int = 60) -> tuple[ActorCritic, list[dict[str, float]]]:
+    """The actor-critic trained in a tiny world model whose R rewards action 2 alone: its logs per update."""
+    torch.manual_seed(0)
+    wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
+    wm.read_step = rewards_action_2
+    cfg = ActorCriticConfig(lstm_dim=16, horizon=5, entropy_weight=1e-3, entropy_floor=floor, entropy_floor_rate=4.0,
+                            entropy_weight_max=1.0)
+    ac = ActorCritic(3, (4, 8, 8), cfg)
+    rng = np.random.default_rng(0)
+    batch = {"obs": torch.from_numpy(rng.integers(0, 256, (8, 4, 3, FRAME, FRAME), dtype=np.uint8)),
+             "action": torch.zeros(8, 4, dtype=torch.long), "mask_obs": torch.ones(8, 4, dtype=torch.bool)}
+    optimizer = torch.optim.Adam(ac.net.parameters(), lr=1e-2)
+    logs = []
+    for _ in range(updates):
+        loss, log = ac.loss(wm, cycling_starts(batch), 8)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        logs.append(log)
+    return ac, logs
+
+
+def test_below_the_floor_the_weight_rises_and_holds_the_entropy_up():
+    _, fixed = train(None)
+    ac, floored = train(0.5)
+    weights = [log["entropy_weight"] for log in floored]
+    for k in range(len(floored) - 1):  # each update's weight is the previous one's, adapted to its entropy
+        assert weights[k + 1] == pytest.approx(adapted_entropy_weight(weights[k], floored[k]["entropy"], 3, ac.config))
+    assert weights[0] == pytest.approx(1e-3) and max(weights) > 0.1  # it rose once the entropy fell below the floor
+    assert np.mean([log["entropy"] for log in fixed[-10:]]) < 0.05 * math.log(3)  # without it: collapsed on action 2
+    assert np.mean([log["entropy"] for log in floored[-10:]]) > 0.2 * math.log(3)
+
+
+def test_the_adapted_weight_is_in_the_checkpoint():
+    ac, logs = train(0.5, updates=15)
+    fresh = ActorCritic(3, (4, 8, 8), ac.config)
+    fresh.load_state_dict(ac.state_dict())
+    assert fresh.current_entropy_weight() == ac.current_entropy_weight() != pytest.approx(1e-3)
+    assert "entropy_weight_adapted" not in ActorCritic(3, (4, 8, 8), ActorCriticConfig()).state_dict()
