@@ -21,6 +21,7 @@ from jedi.agent.actor_critic import ActorCriticConfig, policy_mask
 from jedi.agent.imagination import ImaginationStream, Imagined
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.dream.contexts import sample_contexts
+from jedi.models.actor_critic_loss import step_mean
 from jedi.models.returns import lambda_returns
 
 PARTS = ("reward", "value", "entropy_bonus")
@@ -35,12 +36,6 @@ def replay_starts(replay: EpisodeReplay, rng: np.random.Generator, length: int):
         return {"obs": c.obs, "action": action, "mask_obs": torch.ones(n, length, dtype=torch.bool)}
 
     return starts
-
-
-def step_mean(x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
-    """The mean of x (B, T, A) over the steps where mask (B, T) is true (every step if None), as the loss takes it: (A,)."""
-    weight = x.new_ones(x.shape[:2]) if mask is None else mask.to(x)  # (B, T)
-    return (x * weight[..., None]).sum((0, 1)) / weight.sum().clamp(min=1.0)
 
 
 def logit_push(advantage: torch.Tensor, actions: torch.Tensor, pi: torch.Tensor,
@@ -68,10 +63,10 @@ def returns_of(traj: Imagined, reward: torch.Tensor, cfg: ActorCriticConfig) -> 
 def policy_push(world_model: Any, actor_critic: Any, replay: EpisodeReplay, updates: int = 20, batch_size: int = 32,
                 segment_length: int | None = None, seed: int = 0) -> dict[str, Any]:
     """Per action, over `updates` rollouts of a fresh imagination stream, on the steps the policy term trains on
-    (`policy_steps`): the share of imagined steps that took it
-    and the mean push on its logit from the rewards, the values and the entropy bonus; the reward push split by the
-    imagined step (1..horizon) whose reward it is; with the mean policy entropy: {"actions", "steps", "taken": [..],
-    "entropy", "reward": [..], "value": [..], "entropy_bonus": [..], "reward_by_step": [[..] per step]}."""
+    (`policy_steps`): the share of imagined steps that took it and the mean push on its logit from the rewards, the
+    values and the entropy bonus; the reward push split by the imagined step (1..horizon) whose reward it is; with
+    the mean policy entropy: {"actions", "steps", "taken": [..], "entropy", "reward": [..], "value": [..],
+    "entropy_bonus": [..], "reward_by_step": [[..] per step]}."""
     if updates < 1 or batch_size < 1:
         raise ValueError(f"updates and batch_size must be >= 1, got {updates} and {batch_size}")
     cfg = actor_critic.config

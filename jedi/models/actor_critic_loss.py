@@ -6,6 +6,14 @@ import torch
 from torch.distributions import Categorical
 
 
+def step_mean(x: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """The mean of x (B, T, ...) over the imagined steps where mask (B, T) is true (every step if None; 0 where
+    none is): (...)."""
+    weight = x.new_ones(x.shape[:2]) if mask is None else mask.to(x)  # (B, T)
+    count = weight.sum().clamp(min=1.0)
+    return (x * weight.reshape(*weight.shape, *(1,) * (x.dim() - 2))).sum((0, 1)) / count
+
+
 def actor_critic_loss(
     logits: torch.Tensor,
     actions: torch.Tensor,
@@ -23,10 +31,8 @@ def actor_critic_loss(
     """
     returns = returns.detach()
     dist = Categorical(logits=logits)
-    weight = torch.ones_like(values) if policy_mask is None else policy_mask.to(values)  # (B, T)
-    count = weight.sum().clamp(min=1.0)
-    entropy = (dist.entropy() * weight).sum() / count
-    policy = (-dist.log_prob(actions) * (returns - values).detach() * weight).sum() / count
+    entropy = step_mean(dist.entropy(), policy_mask)
+    policy = step_mean(-dist.log_prob(actions) * (returns - values).detach(), policy_mask)
     value = value_weight * torch.nn.functional.mse_loss(values, returns)
     loss = policy - entropy_weight * entropy + value
     logs = {"loss_policy": policy.item(), "entropy": entropy.item(), "loss_value": value.item(), "loss": loss.item()}
