@@ -89,6 +89,9 @@ SKIPS: list[tuple[str, str]] = [
     (r"^python -m tools\.analysis\.reference_policies\b",
      "100 + 100 test episodes and a 20-episode screen of every action per game (docs/atari_cpu.md); "
      "tests/test_clearly_learned.py runs it at 1 episode each"),
+    (r"^python -m tools\.analysis\.mixed_policies\b",
+     "100 test episodes of each policy (RoadRunner's left-running ones last thousands of steps); "
+     "tests/test_mixed_policies.py runs it on Catch at 3 episodes"),
     (r"^python -m tools\.analysis\.dreamerv3_anchor\b",
      "reads danijar/dreamerv3's published score file (network); tests/test_dreamerv3_anchor.py runs it on a file "
      "of the same format"),
