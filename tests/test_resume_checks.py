@@ -78,3 +78,25 @@ def test_resuming_last_without_a_checkpoint_is_announced_as_a_fresh_start(tmp_pa
     (run / "checkpoints" / "last.ckpt").write_bytes(b"")
     assert fresh_start_notice("last", run) is None
     assert fresh_start_notice(None, tmp_path / "elsewhere") is None and fresh_start_notice("best", tmp_path) is None
+
+
+def test_a_checkpoint_file_s_model_values_replacing_the_command_line_s_are_named(tiny_run, jedi_main):
+    ckpt = tiny_run / "checkpoints" / "last.ckpt"
+    done = jedi_main("fit", "--config", str(TINY), "--trainer.default_root_dir", str(tiny_run), "--ckpt_path", str(ckpt),
+                     "--model.actor_critic.lam", "0.5")
+    assert done.returncode == 0, done.stderr
+    notices = [line for line in done.stderr.splitlines() if "replace the config's" in line]
+    assert notices == [f"jedi fit: {ckpt}: the checkpoint's model hyperparameters replace the config's: "
+                       "model.actor_critic.lam = 0.95 (the config's: 0.5)"]
+    again = jedi_main("fit", "--config", str(TINY), "--trainer.default_root_dir", str(tiny_run), "--ckpt_path", str(ckpt))
+    assert "replace the config's" not in again.stderr  # the same values: nothing to say
+
+
+def test_replaced_values_name_the_changed_leaves_only():
+    from jedi.cli.lightning_private import replaced_values
+
+    config = {"actor_critic": {"lam": 0.5, "horizon": 5}, "dynamics": {"class_path": "a.B", "init_args": {"c": [1]}}}
+    merged = {"actor_critic": {"lam": 0.95, "horizon": 5}, "dynamics": {"class_path": "a.b.B", "init_args": {"c": [2]}}}
+    assert replaced_values(config, merged) == ["model.actor_critic.lam = 0.95 (the config's: 0.5)",
+                                               "model.dynamics.init_args.c = [2] (the config's: [1])"]
+    assert replaced_values(config, config) == []

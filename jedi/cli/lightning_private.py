@@ -2,7 +2,8 @@
 tests/test_csv_resume.py break if they move).
 
 - `LightningCLI._parse_ckpt_path` (Lightning >= 2.5.5) reads `--ckpt_path`'s hyperparameters into the config
-  between `parse_arguments` and `before_instantiate_classes`; no public hook runs there.
+  between `parse_arguments` and `before_instantiate_classes`; no public hook runs there. It does so only for a path
+  to a file (not for `last`), and then the checkpoint's model values replace the command line's: jedi says which.
 - The CSV logger's writer deletes an existing `metrics.csv` when it starts (`_check_log_dir_exists`), so a resumed
   run would lose every earlier epoch's row; `ResumableCSVLogger` continues the file instead.
 
@@ -47,10 +48,33 @@ class CheckpointHparamsErrors:
             dynamics = cfg.model.get("dynamics")
             check_compatible(file, read_run_info(file), resolve_game(cfg.data.game),
                              dynamics.class_path if dynamics else None)
+        before = cfg.model.as_dict() if file is not None and file.is_file() else None
         try:
             super()._parse_ckpt_path()
         except ArgumentError as e:
             raise CheckpointError(f"{path}: its hyperparameters do not fit the config: {error_line(str(e), [])}") from None
+        if before is not None:
+            replaced = replaced_values(before, self.config[subcommand].model.as_dict())
+            if replaced:
+                print(f"jedi {subcommand}: {file}: the checkpoint's model hyperparameters replace the config's: "
+                      + "; ".join(replaced), file=sys.stderr)
+
+
+def flat(values: dict[str, Any], prefix: str = "model") -> dict[str, Any]:
+    """Nested config values as {dotted key: leaf value}."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        name = f"{prefix}.{key}"
+        out |= flat(value, name) if isinstance(value, dict) else {name: value}
+    return out
+
+
+def replaced_values(config: dict[str, Any], merged: dict[str, Any]) -> list[str]:
+    """"key = checkpoint's value (the config's: value)" for every model value the checkpoint's hyperparameters changed
+    (class paths aside: another plugin is refused before, so theirs differ only in how the same class is named)."""
+    before, after = flat(config), flat(merged)
+    return [f"{key} = {after[key]!r} (the config's: {before[key]!r})" for key in sorted(before)
+            if key in after and after[key] != before[key] and not key.endswith("class_path")]
 
 
 class ContinuedMetricsWriter(ExperimentWriter):
