@@ -12,7 +12,7 @@ import torch
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig, adapted_entropy_weight
 from jedi.agent.imagination import cycling_starts
 from jedi.agent.world_model import RewardEndConfig, WorldModel
-from tests.models.tiny import FRAME, tiny_dynamics
+from tests.models.tiny import FRAME, rewards_action_2, tiny_dynamics
 
 
 def test_the_weight_moves_by_the_exponential_of_the_shortfall_within_its_bounds():
@@ -30,14 +30,6 @@ def test_the_weight_moves_by_the_exponential_of_the_shortfall_within_its_bounds(
 def test_a_floor_outside_its_range_is_refused(kwargs):
     with pytest.raises(ValueError, match="entropy_floor"):
         ActorCriticConfig(**kwargs)
-
-
-def rewards_action_2(z_t, a_t, z_next, r_state):
-    """R: +1 for action 2, 0 otherwise, never an end (logits over {-1, 0, +1} and {continue, end})."""
-    logits = torch.full((len(a_t), 3), -30.0)
-    logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
-    logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
-    return logits, torch.tensor([30.0, -30.0]).expand(len(a_t), 2), r_state
 
 
 def train(floor: float | None, updates: int = 60) -> tuple[ActorCritic, list[dict[str, float]]]:

@@ -13,7 +13,7 @@ from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.dream.policy_push import entropy_push, logit_push, policy_push
 from jedi.models.actor_critic_loss import actor_critic_loss
-from tests.models.tiny import FRAME, tiny_dynamics
+from tests.models.tiny import FRAME, rewards_action_2, tiny_dynamics
 from tools.analysis import policy_push as tool
 
 
@@ -52,15 +52,6 @@ def models(expected_reward: bool) -> tuple[WorldModel, ActorCritic]:
     wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
     ac = ActorCritic(3, (4, 8, 8), ActorCriticConfig(lstm_dim=16, horizon=5, expected_reward=expected_reward))
     return wm, ac
-
-
-def rewards_action_2(z_t, a_t, z_next, r_state):
-    """R: +1 for action 2, 0 otherwise, never an end (R's logits over {-1, 0, +1} and {continue, end})."""
-    logits = torch.full((len(a_t), 3), -30.0)
-    logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
-    logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
-    end = torch.tensor([30.0, -30.0]).expand(len(a_t), 2)
-    return logits, end, r_state
 
 
 @pytest.mark.parametrize("expected_reward", [False, True])

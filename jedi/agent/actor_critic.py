@@ -43,9 +43,10 @@ class ActorCriticConfig:
     # from the real game the policy acts in (docs/atari_cpu.md, "What moves the policy")
     policy_steps: int | None = None
     # the entropy bonus as a floor: while the policy's entropy is below `entropy_floor` x log(num_actions), the
-    # entropy weight rises (log weight += entropy_floor_rate x the shortfall / log(num_actions) per update), and it
-    # falls back towards `entropy_weight`, never below, above it; None: the fixed `entropy_weight` (DIAMOND's). A
-    # policy may concentrate on a few actions, not collapse on one (docs/atari_cpu.md, "A policy spread over actions")
+    # entropy weight rises (log weight += entropy_floor_rate x the shortfall as a fraction of log(num_actions), per
+    # update), and it falls back towards `entropy_weight`, never below, above it; None: the fixed `entropy_weight`
+    # (DIAMOND's). A policy may spread over a few actions, not collapse on one (docs/atari_cpu.md, "A policy spread
+    # over a few actions")
     entropy_floor: float | None = None
     entropy_floor_rate: float = 1.0
     entropy_weight_max: float = 0.1

@@ -64,3 +64,12 @@ def conditioning_of_each_term(dynamics, batch: dict) -> tuple[list[torch.Tensor]
     finally:
         del dynamics.term
     return seen, logs
+
+
+def rewards_action_2(z_t, a_t, z_next, r_state):
+    """R: +1 for action 2, 0 otherwise, never an end (R's logits over {-1, 0, +1} and {continue, end})."""
+    logits = torch.full((len(a_t), 3), -30.0)
+    logits[:, 1] = torch.where(a_t == 2, -30.0, 30.0)
+    logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
+    end = torch.tensor([30.0, -30.0]).expand(len(a_t), 2)
+    return logits, end, r_state
