@@ -7,12 +7,9 @@ import math
 
 import numpy as np
 import pytest
-import torch
 
 from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig, adapted_entropy_weight
-from jedi.agent.imagination import cycling_starts
-from jedi.agent.world_model import RewardEndConfig, WorldModel
-from tests.models.tiny import FRAME, rewards_action_2, tiny_dynamics
+from tests.models.tiny import train_rewarding_action_2
 
 
 def test_the_weight_moves_by_the_exponential_of_the_shortfall_within_its_bounds():
@@ -34,24 +31,9 @@ def test_a_floor_outside_its_range_is_refused(kwargs):
 
 def train(floor: float | None, updates: int = 60) -> tuple[ActorCritic, list[dict[str, float]]]:
     """The actor-critic trained in a tiny world model whose R rewards action 2 alone: its logs per update."""
-    torch.manual_seed(0)
-    wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
-    wm.read_step = rewards_action_2
     cfg = ActorCriticConfig(lstm_dim=16, horizon=5, entropy_weight=1e-3, entropy_floor=floor, entropy_floor_rate=4.0,
                             entropy_weight_max=1.0)
-    ac = ActorCritic(3, (4, 8, 8), cfg)
-    rng = np.random.default_rng(0)
-    batch = {"obs": torch.from_numpy(rng.integers(0, 256, (8, 4, 3, FRAME, FRAME), dtype=np.uint8)),
-             "action": torch.zeros(8, 4, dtype=torch.long), "mask_obs": torch.ones(8, 4, dtype=torch.bool)}
-    optimizer = torch.optim.Adam(ac.net.parameters(), lr=1e-2)
-    logs = []
-    for _ in range(updates):
-        loss, log = ac.loss(wm, cycling_starts(batch), 8)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        logs.append(log)
-    return ac, logs
+    return train_rewarding_action_2(cfg, updates)
 
 
 def test_below_the_floor_the_weight_rises_and_holds_the_entropy_up():

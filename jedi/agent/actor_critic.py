@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -50,6 +51,12 @@ class ActorCriticConfig:
     entropy_floor: float | None = None
     entropy_floor_rate: float = 1.0
     entropy_weight_max: float = 0.1
+    # a trust region: the loss adds anchor_weight x KL(pi_anchor || pi) over the policy's steps, pi_anchor the policy
+    # of an exponential moving average of the network's parameters (anchor_rate per update), so that a push lasting
+    # a few updates moves the policy less than one that persists; 0: off (DIAMOND's). docs/atari_cpu.md, "A trust
+    # region on the policy"
+    anchor_weight: float = 0.0
+    anchor_rate: float = 0.005
     value_weight: float = 1.0
     optim: OptimConfig = field(default_factory=actor_critic_optim_default)
 
@@ -61,6 +68,9 @@ class ActorCriticConfig:
         if self.entropy_floor is not None and not 0.0 < self.entropy_weight <= self.entropy_weight_max:
             raise ValueError("actor_critic.entropy_floor needs 0 < entropy_weight <= entropy_weight_max, got "
                              f"{self.entropy_weight} and {self.entropy_weight_max}")
+        if self.anchor_weight < 0.0 or not 0.0 < self.anchor_rate <= 1.0:
+            raise ValueError("actor_critic needs anchor_weight >= 0 and 0 < anchor_rate <= 1, got "
+                             f"{self.anchor_weight} and {self.anchor_rate}")
 
 
 def state_encoder(state_shape: tuple[int, ...], config: ActorCriticConfig) -> tuple[nn.Module | None, int]:
@@ -89,6 +99,12 @@ def policy_mask(traj: Imagined, config: ActorCriticConfig) -> torch.Tensor | Non
     return None if config.policy_steps is None else traj.step <= config.policy_steps
 
 
+def anchor_from_policy(module: nn.Module, state_dict: dict, prefix: str, *args: object) -> None:
+    """Load hook: a checkpoint written without the anchor gives it the policy network's parameters."""
+    for key in [k for k in state_dict if k.startswith(prefix + "net.")]:
+        state_dict.setdefault(prefix + "anchor." + key[len(prefix + "net."):], state_dict[key])
+
+
 class ActorCritic(L.LightningModule):
     """pi and V on the world model's states; `loss(world_model, starts, batch_size)` continues the imagination
     stream (`jedi.agent.imagination.ImaginationStream`) for one update and returns (loss, logs)."""
@@ -102,6 +118,17 @@ class ActorCritic(L.LightningModule):
         self.num_actions = num_actions
         if self.config.entropy_floor is not None:  # the adapted weight, in the checkpoint so that a resume goes on
             self.register_buffer("entropy_weight_adapted", torch.tensor(self.config.entropy_weight))
+        self.anchor: ActorCriticNet | None = None
+        if self.config.anchor_weight > 0:  # the moving average of `net`, in the checkpoint; never trained directly
+            self.anchor = copy.deepcopy(self.net).requires_grad_(False)
+            self.register_load_state_dict_pre_hook(anchor_from_policy)
+
+    @torch.no_grad()
+    def update_anchor(self) -> None:
+        """Move the anchor's parameters a fraction `anchor_rate` of the way to the network's (no-op without one)."""
+        if self.anchor is not None:
+            for a, p in zip(self.anchor.parameters(), self.net.parameters(), strict=True):
+                a.lerp_(p, self.config.anchor_rate)
 
     def current_entropy_weight(self) -> float:
         """The entropy bonus's weight for the next update: the adapted one with `entropy_floor`, else `entropy_weight`."""
@@ -115,13 +142,16 @@ class ActorCritic(L.LightningModule):
 
     def loss(self, world_model: WorldModel, starts: Starts, batch_size: int) -> tuple[torch.Tensor, dict[str, float]]:
         """The next `backup_every` imagined steps (world model frozen), then REINFORCE with a value baseline + value loss;
-        with `entropy_floor`, the entropy weight is adapted to this update's entropy for the next one."""
+        with `entropy_floor`, the entropy weight is adapted to this update's entropy for the next one; with
+        `anchor_weight`, the anchor first moves towards the network as the previous update left it."""
         cfg = self.config
-        traj = self.imagination(batch_size).rollout(world_model, self.net, starts, cfg.backup_every or cfg.horizon)
+        self.update_anchor()
+        traj = self.imagination(batch_size).rollout(world_model, self.net, starts, cfg.backup_every or cfg.horizon,
+                                                    self.anchor)
         returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
         weight = self.current_entropy_weight()
         loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, weight,
-                                       cfg.value_weight, policy_mask(traj, cfg))
+                                       cfg.value_weight, policy_mask(traj, cfg), traj.anchor_logits, cfg.anchor_weight)
         if cfg.entropy_floor is not None:
             self.entropy_weight_adapted.fill_(adapted_entropy_weight(weight, logs["entropy"], self.num_actions, cfg))
             logs["entropy_weight"] = weight

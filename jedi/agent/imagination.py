@@ -35,6 +35,7 @@ class Imagined:
     terminated: torch.Tensor  # (B, T) sampled terminations, 0/1
     truncated: torch.Tensor  # (B, T) the episode reached `horizon` steps, 0/1
     step: torch.Tensor  # (B, T) the step's place 1, 2, ..., horizon in its imagined episode
+    anchor_logits: torch.Tensor | None = None  # (B, T, A) the anchor policy's logits at the same states, detached
 
 
 def imagined_reward(reward_logits: torch.Tensor, expected: bool) -> torch.Tensor:
@@ -58,6 +59,16 @@ def cycling_starts(batch: dict[str, Any]) -> Starts:
         return {key: batch[key][rows] for key in ("obs", "action", "mask_obs")}
 
     return starts
+
+
+def burn_in(net: ActorCriticNet, z: torch.Tensor, hx: CellState, rows: torch.Tensor) -> CellState:
+    """The recurrent state hx (B, lstm) with `rows` (B,) bool replaced by `net`'s state burnt in from zero on the
+    restarted rows' segments z (n, L, *S), all but the last frame (with gradient unless called under no_grad)."""
+    burn = net.initial_state(z.shape[0], z.device)
+    for t in range(z.shape[1] - 1):
+        _, _, burn = net(z[:, t], burn)
+    keep = (~rows).float()[:, None]  # (B, 1)
+    return tuple((h * keep).index_put((rows,), new) for h, new in zip(hx, burn, strict=True))
 
 
 class ImaginationStream:
@@ -92,32 +103,39 @@ class ImaginationStream:
         self.state = {"z": z[:, -k:], "a": actions[:, -k:].clone(), "ac": actor_critic.initial_state(self.batch_size, z.device),
                       "r": r_state, "length": torch.zeros(self.batch_size, dtype=torch.long, device=z.device)}
 
-    def _restart(self, rows: torch.Tensor, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts,
-                 hx: CellState) -> CellState:
-        """Start new episodes in `rows` (B,) bool; returns the actor-critic state, burnt in on them with gradient."""
+    def _restart(self, rows: torch.Tensor, world_model: WorldModel, starts: Starts) -> torch.Tensor:
+        """Start new episodes in `rows` (B,) bool; returns their segments' latents (n, L, *S) for the burn-in."""
         s = self.state
         z, actions, r_state = self._begin(world_model, starts, int(rows.sum()))
         k = world_model.dynamics.num_conditioning
         s["z"][rows], s["a"][rows], s["length"][rows] = z[:, -k:], actions[:, -k:], 0
         for old, new in zip(s["r"], r_state, strict=True):
             old[:, rows] = new  # (1, B, lstm) R's state, no gradient
-        burn = actor_critic.initial_state(z.shape[0], z.device)
-        for t in range(z.shape[1] - 1):
-            _, _, burn = actor_critic(z[:, t], burn)
-        keep = (~rows).float()[:, None]  # (B, 1)
-        return tuple((h * keep).index_put((rows,), new) for h, new in zip(hx, burn, strict=True))
+        return z
 
-    def rollout(self, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts, steps: int) -> Imagined:
-        """The next `steps` steps of every row, the world model frozen (no gradient); gradients reach the actor-critic."""
+
+    def rollout(self, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts, steps: int,
+                anchor: ActorCriticNet | None = None) -> Imagined:
+        """The next `steps` steps of every row, the world model frozen (no gradient); gradients reach the actor-critic.
+        With `anchor`, that network runs beside the actor-critic on the same states (its own recurrent state, kept
+        in the stream) and its logits come back as `anchor_logits`."""
         if self.state is None:
             self._start(world_model, actor_critic, starts)
         s = self.state = self._on(next(actor_critic.parameters()).device)
         hx = tuple(h.detach() for h in s["ac"])
+        if anchor is not None and "anchor" not in s:  # a stream begun without the anchor: it starts from pi's state
+            s["anchor"] = tuple(h.clone() for h in hx)
+        anchor_hx = s.get("anchor")
+        anchor_logits = []
         out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "final", "reward",
                                                               "terminated", "truncated", "step")}
         for _ in range(steps):
             z_t = s["z"][:, -1]  # (B, *S)
             logits, value, hx = actor_critic(z_t, hx)  # (B, A), (B,)
+            if anchor is not None:
+                with torch.no_grad():
+                    a_logits, _, anchor_hx = anchor(z_t, anchor_hx)  # (B, A)
+                anchor_logits.append(a_logits)
             a_t = Categorical(logits=logits.detach()).sample()  # (B,)
             s["a"][:, -1] = a_t  # the action at z_t is the policy's
             with torch.no_grad():
@@ -134,13 +152,21 @@ class ImaginationStream:
             if dead.any():
                 with torch.no_grad():
                     _, final[dead], _ = actor_critic(z_next[dead], (hx[0][dead], hx[1][dead]))
-                hx = self._restart(dead, world_model, actor_critic, starts, hx)
+                z_new = self._restart(dead, world_model, starts)  # (n, L, *S)
+                hx = burn_in(actor_critic, z_new, hx, dead)
+                if anchor is not None:
+                    with torch.no_grad():
+                        anchor_hx = burn_in(anchor, z_new, anchor_hx, dead)
             for key, v in zip(out, (logits, a_t, value, final, reward, end.float(), truncated.float(), step), strict=True):
                 out[key].append(v)
         with torch.no_grad():
             _, last, _ = actor_critic(s["z"][:, -1], hx)  # (B,) V after the last step, recurrent state unchanged
         s["ac"] = tuple(h.detach() for h in hx)
+        if anchor is not None:
+            s["anchor"] = anchor_hx
         traj = {k: torch.stack(v, dim=1) for k, v in out.items()}
+        if anchor is not None:
+            traj["anchor_logits"] = torch.stack(anchor_logits, dim=1)  # (B, T, A)
         ended = (traj["terminated"] + traj["truncated"]).clamp(max=1).bool()  # (B, T)
         following = torch.cat([traj["values"][:, 1:].detach(), last[:, None]], dim=1)  # (B, T) V of the next row state
         next_values = torch.where(ended, traj.pop("final"), following)

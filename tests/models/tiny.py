@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
+from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent.imagination import cycling_starts
+from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.models.dynamics import LatentDiffusion
 
 FRAME = 16  # test frames are 16x16; one 2x pool gives 8x8 latents like the paper's
@@ -73,3 +77,24 @@ def rewards_action_2(z_t, a_t, z_next, r_state):
     logits[:, 2] = torch.where(a_t == 2, 30.0, -30.0)
     end = torch.tensor([30.0, -30.0]).expand(len(a_t), 2)
     return logits, end, r_state
+
+
+def train_rewarding_action_2(config: ActorCriticConfig, updates: int) -> tuple[ActorCritic, list[dict[str, float]]]:
+    """An ActorCritic(config) trained `updates` times (Adam, lr 1e-2) in a tiny world model whose R rewards action 2
+    alone, from 8 random segments: (actor_critic, its logs per update)."""
+    torch.manual_seed(0)
+    wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
+    wm.read_step = rewards_action_2
+    ac = ActorCritic(3, (4, 8, 8), config)
+    rng = np.random.default_rng(0)
+    batch = {"obs": torch.from_numpy(rng.integers(0, 256, (8, 4, 3, FRAME, FRAME), dtype=np.uint8)),
+             "action": torch.zeros(8, 4, dtype=torch.long), "mask_obs": torch.ones(8, 4, dtype=torch.bool)}
+    optimizer = torch.optim.Adam(ac.net.parameters(), lr=1e-2)
+    logs = []
+    for _ in range(updates):
+        loss, log = ac.loss(wm, cycling_starts(batch), 8)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        logs.append(log)
+    return ac, logs

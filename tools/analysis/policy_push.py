@@ -1,5 +1,5 @@
 """Per action, what pushes the policy's logit in the run's imagination: the imagined rewards, the critic's values,
-the entropy bonus (`jedi.dream.policy_push`).
+the entropy bonus, the trust region's anchor (`jedi.dream.policy_push`).
 
     python -m tools.analysis.policy_push runs/Boxing-seed1
     python -m tools.analysis.policy_push runs/Boxing-seed1 --ckpt epoch0040 --updates 50 --json
@@ -26,8 +26,8 @@ from tools.analysis._run_checkpoint import add_run_arguments, measure_and_print
 
 def table(result: dict, meanings: Sequence[str]) -> str:
     """One row per action: its share of the imagined steps and each part's push on its logit (x1e4)."""
-    lines = ["| action | share of imagined steps | push from rewards | from values | from entropy bonus | total |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| action | share of imagined steps | push from rewards | from values | from entropy bonus | from anchor | total |",
+             "|---|---|---|---|---|---|---|"]
     for a in range(result["actions"]):
         name = meanings[a] if a < len(meanings) else str(a)
         parts = [result[p][a] * 1e4 for p in PARTS]
