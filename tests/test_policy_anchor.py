@@ -1,5 +1,6 @@
-"""The trust region (`model.actor_critic.anchor_weight`): the loss's KL term pulls the policy towards an anchor, the
-moving average of the network, which runs beside it in imagination and is kept in the checkpoint."""
+"""The anchor, a moving average of the actor-critic network that runs beside it in imagination and is kept in the
+checkpoint: the trust region (`model.actor_critic.anchor_weight`, a KL term pulling the policy towards the anchor's)
+and the target critic (`target_values`, the λ-returns bootstrapped from the anchor's values)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,13 @@ import numpy as np
 import pytest
 import torch
 
-from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig
+from jedi.agent.actor_critic import ActorCritic, ActorCriticConfig, bootstrap_values
+from jedi.agent.imagination import cycling_starts
+from jedi.agent.world_model import RewardEndConfig, WorldModel
 from jedi.dream.policy_push import anchor_push
 from jedi.models.actor_critic_loss import actor_critic_loss
-from tests.models.tiny import train_rewarding_action_2
+from jedi.models.returns import lambda_returns
+from tests.models.tiny import random_batch, tiny_dynamics, train_rewarding_action_2
 
 
 def test_the_kl_term_pulls_each_logit_by_the_weight_times_pi_minus_the_anchors():
@@ -29,16 +33,43 @@ def test_the_kl_term_pulls_each_logit_by_the_weight_times_pi_minus_the_anchors()
     assert logs["anchor_kl"] == pytest.approx(kl.item(), rel=1e-5) and logs["loss"] == pytest.approx(0.3 * kl.item(), rel=1e-5)
 
 
-def test_an_anchor_that_follows_at_once_changes_nothing():
-    """anchor_rate 1: the anchor is the network at each update, so the KL and its gradient are 0 and the run is the
-    run without the anchor, update for update (restarts of imagined episodes included: horizon 2)."""
+@pytest.mark.parametrize("target_values", [False, True])
+def test_an_anchor_that_follows_at_once_changes_nothing(target_values):
+    """anchor_rate 1: the anchor is the network at each update, so the KL and its gradient are 0, its values are the
+    critic's, and the run is the run without the anchor, update for update (restarts included: horizon 2)."""
     plain, plain_logs = train_rewarding_action_2(ActorCriticConfig(lstm_dim=16, horizon=2), updates=6)
-    anchored, logs = train_rewarding_action_2(ActorCriticConfig(lstm_dim=16, horizon=2, anchor_weight=1.0, anchor_rate=1.0),
-                                              updates=6)
+    anchored, logs = train_rewarding_action_2(ActorCriticConfig(lstm_dim=16, horizon=2, anchor_weight=1.0, anchor_rate=1.0,
+                                                                target_values=target_values), updates=6)
     assert all(log["anchor_kl"] == pytest.approx(0.0, abs=1e-7) for log in logs)
     assert [log["loss"] for log in logs] == pytest.approx([log["loss"] for log in plain_logs], abs=1e-7)
     for a, b in zip(anchored.net.parameters(), plain.net.parameters(), strict=True):
         torch.testing.assert_close(a, b)
+
+
+def never_rewards(z_t, a_t, z_next, r_state):
+    """R: reward 0 and no end, whatever the step."""
+    reward = torch.tensor([-30.0, 30.0, -30.0]).expand(len(a_t), 3)
+    return reward, torch.tensor([30.0, -30.0]).expand(len(a_t), 2), r_state
+
+
+@pytest.mark.parametrize("target_values", [False, True])
+def test_with_target_values_the_returns_bootstrap_from_the_anchor_s_values(target_values):
+    torch.manual_seed(0)
+    wm = WorldModel(tiny_dynamics(), 3, RewardEndConfig(8, (1,), 8, 16))
+    wm.read_step = never_rewards
+    cfg = ActorCriticConfig(lstm_dim=16, horizon=3, target_values=True, anchor_rate=1e-9)  # the anchor stays put
+    ac = ActorCritic(3, (4, 8, 8), cfg)
+    with torch.no_grad():
+        ac.anchor.value.bias.fill_(5.0)  # the anchor's V is 5 everywhere, the critic's 0 (zero-initialised head)
+    batch = random_batch("actor_critic", 4, 4)
+    traj = ac.imagination(4).rollout(wm, ac.net, cycling_starts(batch), 3, ac.anchor)
+    assert torch.equal(traj.anchor_next_values, torch.full((4, 3), 5.0)) and torch.equal(traj.next_values, torch.zeros(4, 3))
+    assert bootstrap_values(traj, cfg) is traj.anchor_next_values
+    ac.config.target_values = target_values  # without it, the same anchor runs beside but the critic's 0s are used
+    _, logs = ac.loss(wm, cycling_starts(batch), 4)
+    returns = lambda_returns(torch.zeros(4, 3), torch.zeros(4, 3), (torch.arange(1, 4) == 3).float().expand(4, 3),
+                             torch.full((4, 3), 5.0), cfg.gamma, cfg.lam)  # each row's episode: steps 1..3, truncated
+    assert logs["imagined_lambda_return"] == pytest.approx(returns.mean().item() if target_values else 0.0, abs=1e-6)
 
 
 def test_each_update_moves_the_anchor_a_fraction_rate_of_the_way_to_the_network():

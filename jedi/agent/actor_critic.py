@@ -57,6 +57,10 @@ class ActorCriticConfig:
     # region on the policy"
     anchor_weight: float = 0.0
     anchor_rate: float = 0.005
+    # the λ-returns bootstrap from the anchor's values V_anchor(s_t+1) instead of the critic's own: a slow target
+    # critic (DreamerV2's target network), so that the critic does not chase its own latest values; false: the
+    # critic's (DIAMOND's)
+    target_values: bool = False
     value_weight: float = 1.0
     optim: OptimConfig = field(default_factory=actor_critic_optim_default)
 
@@ -94,6 +98,11 @@ def adapted_entropy_weight(weight: float, entropy: float, num_actions: int, conf
     return min(max(adapted, config.entropy_weight), config.entropy_weight_max)
 
 
+def bootstrap_values(traj: Imagined, config: ActorCriticConfig) -> torch.Tensor:
+    """The V(s_t+1) (B, T) the λ-returns bootstrap from: the anchor's with `target_values`, else the critic's."""
+    return traj.anchor_next_values if config.target_values else traj.next_values
+
+
 def policy_mask(traj: Imagined, config: ActorCriticConfig) -> torch.Tensor | None:
     """The imagined steps (B, T) the policy term trains on: those at places <= `policy_steps`; None: every step."""
     return None if config.policy_steps is None else traj.step <= config.policy_steps
@@ -119,7 +128,7 @@ class ActorCritic(L.LightningModule):
         if self.config.entropy_floor is not None:  # the adapted weight, in the checkpoint so that a resume goes on
             self.register_buffer("entropy_weight_adapted", torch.tensor(self.config.entropy_weight))
         self.anchor: ActorCriticNet | None = None
-        if self.config.anchor_weight > 0:  # the moving average of `net`, in the checkpoint; never trained directly
+        if self.config.anchor_weight > 0 or self.config.target_values:  # `net`'s moving average, in the checkpoint
             self.anchor = copy.deepcopy(self.net).requires_grad_(False)
             self.register_load_state_dict_pre_hook(anchor_from_policy)
 
@@ -142,13 +151,13 @@ class ActorCritic(L.LightningModule):
 
     def loss(self, world_model: WorldModel, starts: Starts, batch_size: int) -> tuple[torch.Tensor, dict[str, float]]:
         """The next `backup_every` imagined steps (world model frozen), then REINFORCE with a value baseline + value loss;
-        with `entropy_floor`, the entropy weight is adapted to this update's entropy for the next one; with
-        `anchor_weight`, the anchor first moves towards the network as the previous update left it."""
+        with `entropy_floor`, the entropy weight is adapted to this update's entropy for the next one; with an anchor
+        (`anchor_weight`, `target_values`), it first moves towards the network as the previous update left it."""
         cfg = self.config
         self.update_anchor()
         traj = self.imagination(batch_size).rollout(world_model, self.net, starts, cfg.backup_every or cfg.horizon,
                                                     self.anchor)
-        returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
+        returns = lambda_returns(traj.reward, traj.terminated, traj.truncated, bootstrap_values(traj, cfg), cfg.gamma, cfg.lam)
         weight = self.current_entropy_weight()
         loss, logs = actor_critic_loss(traj.logits, traj.actions, traj.values, returns, weight,
                                        cfg.value_weight, policy_mask(traj, cfg), traj.anchor_logits, cfg.anchor_weight)

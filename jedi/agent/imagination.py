@@ -36,6 +36,7 @@ class Imagined:
     truncated: torch.Tensor  # (B, T) the episode reached `horizon` steps, 0/1
     step: torch.Tensor  # (B, T) the step's place 1, 2, ..., horizon in its imagined episode
     anchor_logits: torch.Tensor | None = None  # (B, T, A) the anchor policy's logits at the same states, detached
+    anchor_next_values: torch.Tensor | None = None  # (B, T) the anchor's V(s_{t+1}), like next_values
 
 
 def imagined_reward(reward_logits: torch.Tensor, expected: bool) -> torch.Tensor:
@@ -69,6 +70,13 @@ def burn_in(net: ActorCriticNet, z: torch.Tensor, hx: CellState, rows: torch.Ten
         _, _, burn = net(z[:, t], burn)
     keep = (~rows).float()[:, None]  # (B, 1)
     return tuple((h * keep).index_put((rows,), new) for h, new in zip(hx, burn, strict=True))
+
+
+def following_values(values: torch.Tensor, final: torch.Tensor, last: torch.Tensor, ended: torch.Tensor) -> torch.Tensor:
+    """V(s_t+1) per step (B, T), the bootstrap: the final state's value `final` (B, T) where the row's episode
+    `ended` (B, T) there, else the row's next value in `values` (B, T), `last` (B,) after the last step."""
+    following = torch.cat([values[:, 1:], last[:, None]], dim=1)  # (B, T) V of the next row state
+    return torch.where(ended, final, following)
 
 
 class ImaginationStream:
@@ -118,7 +126,7 @@ class ImaginationStream:
                 anchor: ActorCriticNet | None = None) -> Imagined:
         """The next `steps` steps of every row, the world model frozen (no gradient); gradients reach the actor-critic.
         With `anchor`, that network runs beside the actor-critic on the same states (its own recurrent state, kept
-        in the stream) and its logits come back as `anchor_logits`."""
+        in the stream): its logits and its values' bootstraps come back as `anchor_logits`, `anchor_next_values`."""
         if self.state is None:
             self._start(world_model, actor_critic, starts)
         s = self.state = self._on(next(actor_critic.parameters()).device)
@@ -126,16 +134,17 @@ class ImaginationStream:
         if anchor is not None and "anchor" not in s:  # a stream begun without the anchor: it starts from pi's state
             s["anchor"] = tuple(h.clone() for h in hx)
         anchor_hx = s.get("anchor")
-        anchor_logits = []
         out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "final", "reward",
                                                               "terminated", "truncated", "step")}
+        by_anchor: dict[str, list[torch.Tensor]] = {"logits": [], "values": [], "final": []}
         for _ in range(steps):
             z_t = s["z"][:, -1]  # (B, *S)
             logits, value, hx = actor_critic(z_t, hx)  # (B, A), (B,)
             if anchor is not None:
                 with torch.no_grad():
-                    a_logits, _, anchor_hx = anchor(z_t, anchor_hx)  # (B, A)
-                anchor_logits.append(a_logits)
+                    a_logits, a_value, anchor_hx = anchor(z_t, anchor_hx)  # (B, A), (B,)
+                by_anchor["logits"].append(a_logits)
+                by_anchor["values"].append(a_value)
             a_t = Categorical(logits=logits.detach()).sample()  # (B,)
             s["a"][:, -1] = a_t  # the action at z_t is the policy's
             with torch.no_grad():
@@ -149,28 +158,34 @@ class ImaginationStream:
             s["a"] = torch.cat([s["a"][:, 1:], s["a"][:, :1]], dim=1)  # (B, k), the last slot is set next step
             dead = end.bool() | truncated  # (B,)
             final = torch.zeros_like(value)  # (B,) V of the final state, for rows that end here
+            a_final = torch.zeros_like(value)  # (B,) the anchor's V of it
             if dead.any():
                 with torch.no_grad():
                     _, final[dead], _ = actor_critic(z_next[dead], (hx[0][dead], hx[1][dead]))
+                    if anchor is not None:
+                        _, a_final[dead], _ = anchor(z_next[dead], (anchor_hx[0][dead], anchor_hx[1][dead]))
                 z_new = self._restart(dead, world_model, starts)  # (n, L, *S)
                 hx = burn_in(actor_critic, z_new, hx, dead)
                 if anchor is not None:
                     with torch.no_grad():
                         anchor_hx = burn_in(anchor, z_new, anchor_hx, dead)
+            by_anchor["final"].append(a_final)
             for key, v in zip(out, (logits, a_t, value, final, reward, end.float(), truncated.float(), step), strict=True):
                 out[key].append(v)
         with torch.no_grad():
             _, last, _ = actor_critic(s["z"][:, -1], hx)  # (B,) V after the last step, recurrent state unchanged
         s["ac"] = tuple(h.detach() for h in hx)
-        if anchor is not None:
-            s["anchor"] = anchor_hx
         traj = {k: torch.stack(v, dim=1) for k, v in out.items()}
-        if anchor is not None:
-            traj["anchor_logits"] = torch.stack(anchor_logits, dim=1)  # (B, T, A)
         ended = (traj["terminated"] + traj["truncated"]).clamp(max=1).bool()  # (B, T)
-        following = torch.cat([traj["values"][:, 1:].detach(), last[:, None]], dim=1)  # (B, T) V of the next row state
-        next_values = torch.where(ended, traj.pop("final"), following)
-        return Imagined(next_values=next_values, **traj)
+        traj["next_values"] = following_values(traj["values"].detach(), traj.pop("final"), last, ended)
+        if anchor is not None:
+            with torch.no_grad():
+                _, a_last, _ = anchor(s["z"][:, -1], anchor_hx)  # (B,)
+            s["anchor"] = anchor_hx
+            a = {k: torch.stack(v, dim=1) for k, v in by_anchor.items()}  # (B, T, A), (B, T), (B, T)
+            traj["anchor_logits"] = a["logits"]
+            traj["anchor_next_values"] = following_values(a["values"], a["final"], a_last, ended)
+        return Imagined(**traj)
 
     def state_dict(self) -> dict[str, Any]:
         """A copy of the rows' histories, recurrent states and episode lengths (None before the first rollout)."""

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from jedi.agent.actor_critic import ActorCriticConfig, policy_mask
+from jedi.agent.actor_critic import ActorCriticConfig, bootstrap_values, policy_mask
 from jedi.agent.imagination import ImaginationStream, Imagined
 from jedi.datamodules.replay import EpisodeReplay
 from jedi.dream.contexts import sample_contexts
@@ -66,7 +66,7 @@ def anchor_push(logits: torch.Tensor, anchor_logits: torch.Tensor | None, anchor
 
 def returns_of(traj: Imagined, reward: torch.Tensor, cfg: ActorCriticConfig) -> torch.Tensor:
     """The λ-returns (B, T) of the rollout `traj` with its rewards replaced by `reward` (B, T)."""
-    return lambda_returns(reward, traj.terminated, traj.truncated, traj.next_values, cfg.gamma, cfg.lam)
+    return lambda_returns(reward, traj.terminated, traj.truncated, bootstrap_values(traj, cfg), cfg.gamma, cfg.lam)
 
 
 @torch.no_grad()
