@@ -79,6 +79,42 @@ def following_values(values: torch.Tensor, final: torch.Tensor, last: torch.Tens
     return torch.where(ended, final, following)
 
 
+class Beside:
+    """A network run beside the policy on the same imagined states, without gradient (the anchor): its recurrent
+    state follows the rows' restarts as the policy's does, and it records its logits and values per step."""
+
+    def __init__(self, net: ActorCriticNet, hx: CellState) -> None:
+        self.net, self.hx = net, hx
+        self.logits: list[torch.Tensor] = []
+        self.values: list[torch.Tensor] = []
+        self.final: list[torch.Tensor] = []
+
+    @torch.no_grad()
+    def see(self, z_t: torch.Tensor) -> None:
+        """One step at the rows' current states z_t (B, *S)."""
+        logits, value, self.hx = self.net(z_t, self.hx)  # (B, A), (B,)
+        self.logits.append(logits)
+        self.values.append(value)
+
+    @torch.no_grad()
+    def end(self, z_next: torch.Tensor, dead: torch.Tensor, z_new: torch.Tensor | None) -> None:
+        """The net's V of the final states z_next (B, *S) of the `dead` (B,) rows, and its state burnt in on their
+        new segments z_new (n, L, *S) (None when no row ended)."""
+        final = torch.zeros_like(self.values[-1])  # (B,)
+        if z_new is not None:
+            _, final[dead], _ = self.net(z_next[dead], (self.hx[0][dead], self.hx[1][dead]))
+            self.hx = burn_in(self.net, z_new, self.hx, dead)
+        self.final.append(final)
+
+    @torch.no_grad()
+    def finish(self, z_last: torch.Tensor, ended: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The recorded logits (B, T, A) and the bootstraps V(s_t+1) (B, T), given the rows' last states z_last
+        (B, *S) and where their episodes `ended` (B, T)."""
+        _, last, _ = self.net(z_last, self.hx)  # (B,)
+        values, final = torch.stack(self.values, dim=1), torch.stack(self.final, dim=1)  # (B, T), (B, T)
+        return torch.stack(self.logits, dim=1), following_values(values, final, last, ended)
+
+
 class ImaginationStream:
     """The persistent imagined batch: histories of `num_conditioning` states and actions, LSTM states, episode lengths."""
 
@@ -121,7 +157,6 @@ class ImaginationStream:
             old[:, rows] = new  # (1, B, lstm) R's state, no gradient
         return z
 
-
     def rollout(self, world_model: WorldModel, actor_critic: ActorCriticNet, starts: Starts, steps: int,
                 anchor: ActorCriticNet | None = None) -> Imagined:
         """The next `steps` steps of every row, the world model frozen (no gradient); gradients reach the actor-critic.
@@ -133,18 +168,14 @@ class ImaginationStream:
         hx = tuple(h.detach() for h in s["ac"])
         if anchor is not None and "anchor" not in s:  # a stream begun without the anchor: it starts from pi's state
             s["anchor"] = tuple(h.clone() for h in hx)
-        anchor_hx = s.get("anchor")
+        beside = None if anchor is None else Beside(anchor, s["anchor"])
         out: dict[str, list[torch.Tensor]] = {k: [] for k in ("logits", "actions", "values", "final", "reward",
                                                               "terminated", "truncated", "step")}
-        by_anchor: dict[str, list[torch.Tensor]] = {"logits": [], "values": [], "final": []}
         for _ in range(steps):
             z_t = s["z"][:, -1]  # (B, *S)
             logits, value, hx = actor_critic(z_t, hx)  # (B, A), (B,)
-            if anchor is not None:
-                with torch.no_grad():
-                    a_logits, a_value, anchor_hx = anchor(z_t, anchor_hx)  # (B, A), (B,)
-                by_anchor["logits"].append(a_logits)
-                by_anchor["values"].append(a_value)
+            if beside is not None:
+                beside.see(z_t)
             a_t = Categorical(logits=logits.detach()).sample()  # (B,)
             s["a"][:, -1] = a_t  # the action at z_t is the policy's
             with torch.no_grad():
@@ -158,18 +189,14 @@ class ImaginationStream:
             s["a"] = torch.cat([s["a"][:, 1:], s["a"][:, :1]], dim=1)  # (B, k), the last slot is set next step
             dead = end.bool() | truncated  # (B,)
             final = torch.zeros_like(value)  # (B,) V of the final state, for rows that end here
-            a_final = torch.zeros_like(value)  # (B,) the anchor's V of it
+            z_new = None
             if dead.any():
                 with torch.no_grad():
                     _, final[dead], _ = actor_critic(z_next[dead], (hx[0][dead], hx[1][dead]))
-                    if anchor is not None:
-                        _, a_final[dead], _ = anchor(z_next[dead], (anchor_hx[0][dead], anchor_hx[1][dead]))
                 z_new = self._restart(dead, world_model, starts)  # (n, L, *S)
                 hx = burn_in(actor_critic, z_new, hx, dead)
-                if anchor is not None:
-                    with torch.no_grad():
-                        anchor_hx = burn_in(anchor, z_new, anchor_hx, dead)
-            by_anchor["final"].append(a_final)
+            if beside is not None:
+                beside.end(z_next, dead, z_new)
             for key, v in zip(out, (logits, a_t, value, final, reward, end.float(), truncated.float(), step), strict=True):
                 out[key].append(v)
         with torch.no_grad():
@@ -178,13 +205,9 @@ class ImaginationStream:
         traj = {k: torch.stack(v, dim=1) for k, v in out.items()}
         ended = (traj["terminated"] + traj["truncated"]).clamp(max=1).bool()  # (B, T)
         traj["next_values"] = following_values(traj["values"].detach(), traj.pop("final"), last, ended)
-        if anchor is not None:
-            with torch.no_grad():
-                _, a_last, _ = anchor(s["z"][:, -1], anchor_hx)  # (B,)
-            s["anchor"] = anchor_hx
-            a = {k: torch.stack(v, dim=1) for k, v in by_anchor.items()}  # (B, T, A), (B, T), (B, T)
-            traj["anchor_logits"] = a["logits"]
-            traj["anchor_next_values"] = following_values(a["values"], a["final"], a_last, ended)
+        if beside is not None:
+            traj["anchor_logits"], traj["anchor_next_values"] = beside.finish(s["z"][:, -1], ended)
+            s["anchor"] = beside.hx
         return Imagined(**traj)
 
     def state_dict(self) -> dict[str, Any]:

@@ -3,12 +3,12 @@
 The actor-critic's policy loss is −mean((G_t − V(s_t)) log π(a_t | s_t)) − η mean(H(π(·|s_t))) over the B×T imagined
 steps of an update. Its descent direction on the logit of action b at one step is (G_t − V(s_t)) (1[a_t = b] − π_t(b))
 plus η ∂H/∂logit_b = −η π_t(b) (log π_t(b) + H_t), and with a trust region (`anchor_weight` β) β (π_anchor,t(b) − π_t(b)).
-The λ-return G_t splits into the part the imagined rewards make,
-G_t − G⁰_t, G⁰_t the same λ-return with every reward set to 0, and the part the critic's bootstraps make, G⁰_t − V(s_t).
-`policy_push` averages each part's push over `updates` rollouts of the run's own imagination (the world model and the
-actor-critic frozen, nothing stepped): where the reward part favours an action the game does not reward
-(`jedi.dream.reward_by_action`), the policy climbs the world model's error. The reward part splits further, exactly
-(λ-returns are linear in the rewards), by the imagined step k = 1..horizon of its episode at which each reward came.
+The λ-return G_t splits into the part the imagined rewards make, G_t − G⁰_t (G⁰_t the same λ-return with every reward
+set to 0), and the part the critic's bootstraps make, G⁰_t − V(s_t). `policy_push` averages each part's push over
+`updates` rollouts of the run's own imagination (the world model and the actor-critic frozen, nothing stepped): where
+the reward part favours an action the game does not reward (`jedi.dream.reward_by_action`), the policy climbs the
+world model's error. The reward part splits further, exactly (λ-returns are linear in the rewards), by the imagined
+step k = 1..horizon of its episode at which each reward came.
 """
 
 from __future__ import annotations
