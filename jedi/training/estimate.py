@@ -66,20 +66,21 @@ def network_flops(agent: Any, frame_shape: tuple[int, int, int]) -> dict[str, fl
 
 def update_flops(agent: Any, phases: Mapping[str, Any], frame_shape: tuple[int, int, int]) -> dict[str, float]:
     """FLOPs of one update of each phase: D(+E) on its segments, R(+E) on its segments (and D's imagination of its
-    `imagined_fraction` rows), the actor-critic's imagined steps (D's calls, R, the policy; its rows restarting once
-    per horizon from `num_conditioning` encoded frames)."""
+    `imagined_fraction` rows), the actor-critic's imagined steps (D's calls, R, the policy and the anchor beside it
+    if any; its rows restarting once per horizon from `num_conditioning` encoded frames)."""
     f = network_flops(agent, frame_shape)
     k = agent.world_model.dynamics.num_conditioning
     config = agent.actor_critic.config
     steps = config.backup_every or config.horizon
+    beside = int(agent.actor_critic.anchor is not None)  # the anchor's forward at every step and burn-in
     dyn, rew, ac = phases["dynamics"], phases["reward_end"], phases["actor_critic"]
     terms = max(dyn.segment_length - k, 1)
-    restarts = steps / config.horizon * (k * f["encode"] + (k - 1) * (f["reward_end"] + f["actor_critic"]))
+    restarts = steps / config.horizon * (k * f["encode"] + (k - 1) * (f["reward_end"] + (1 + beside) * f["actor_critic"]))
     imagined = round(agent.world_model.imagined_fraction * rew.batch_size) * max(rew.segment_length - k, 0) * f["step"]
+    policy = (TRAIN_FACTOR + beside) * f["actor_critic"]
     return {"dynamics": TRAIN_FACTOR * dyn.batch_size * (dyn.segment_length * f["encode"] + terms * f["denoise"]),
             "reward_end": TRAIN_FACTOR * rew.batch_size * rew.segment_length * (f["encode"] + f["reward_end"]) + imagined,
-            "actor_critic": ac.batch_size * (steps * (f["step"] + f["reward_end"] + TRAIN_FACTOR * f["actor_critic"])
-                                             + restarts)}
+            "actor_critic": ac.batch_size * (steps * (f["step"] + f["reward_end"] + policy) + restarts)}
 
 
 def random_segments(phase: str, batch_size: int, length: int, frame_shape: tuple[int, int, int], num_actions: int,

@@ -85,3 +85,15 @@ def test_the_end_rate_is_the_replays_terminations_per_step(tmp_path):
     assert estimate.replay_end_rate(replay) == 0.0
     fill(replay, [3, 5, 4], close_last=False)  # two episodes end, the third is still open
     assert estimate.replay_end_rate(replay) == 2 / 12
+
+
+def test_an_anchor_adds_one_forward_of_the_actor_critic_per_imagined_and_burn_in_step():
+    plain = tiny_agent()
+    anchored = Agent(3, tiny_dynamics(), reward_end=RewardEndConfig(channels=8, depths=(1,), cond_dim=8, lstm_dim=16),
+                     actor_critic=ActorCriticConfig(lstm_dim=16, horizon=5, anchor_weight=0.1))
+    with_anchor = estimate.update_flops(anchored, PHASES, (FRAME, FRAME, 3))
+    without = estimate.update_flops(plain, PHASES, (FRAME, FRAME, 3))
+    f_ac = estimate.network_flops(plain, (FRAME, FRAME, 3))["actor_critic"]
+    k, steps = plain.world_model.dynamics.num_conditioning, 5  # horizon 5, backup_every unset: one horizon per update
+    assert with_anchor["actor_critic"] - without["actor_critic"] == PHASES["actor_critic"].batch_size * f_ac * (steps + k - 1)
+    assert (with_anchor["dynamics"], with_anchor["reward_end"]) == (without["dynamics"], without["reward_end"])
