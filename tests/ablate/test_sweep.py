@@ -29,27 +29,31 @@ def assert_rerun_skips(out: Path, *args: str) -> None:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="finds the fits through /proc")
 def test_a_local_sweep_interrupted_resumes_from_last_ckpt_then_skips_finished_cells(tmp_path):
     out = tmp_path / "grid"
-    jedi_run = runs(out)["jedi"]
+    cells = list(runs(out).values())
     sweep = subprocess.Popen(ablate_argv(out, "--max-parallel", "2", fit_args=TWO_EPOCHS), cwd=ROOT, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 900
-    while not (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert (jedi_run / "checkpoints" / "last.ckpt").exists() and sweep.poll() is None, "no epoch finished in 15 minutes"
+    # Ctrl-C at the first epoch's end of either cell: neither can have made its second epoch and evaluation yet,
+    # however unevenly the load shares the cores between them.
+    saved = []
+    while not saved and sweep.poll() is None and time.monotonic() < deadline:
+        saved = [run for run in cells if (run / "checkpoints" / "last.ckpt").exists()]
+        time.sleep(0.05)
+    assert saved and sweep.poll() is None, "no epoch finished in 15 minutes"
     assert len(fit_pids(out)) >= 2, "both cells should be running"
-    sweep.send_signal(signal.SIGINT)  # Ctrl-C: the evaluation after the epoch has not finished yet
+    sweep.send_signal(signal.SIGINT)
     stdout, stderr = sweep.communicate(timeout=120)
     assert sweep.returncode == 130, stderr[-3000:]
     assert "failed (interrupted)" in stdout and "jedi ablate: exit status 130" in stdout
     assert "run the same command again to resume" in stderr
-    assert not fit_pids(out) and not (jedi_run / "scores.json").exists()
+    assert not fit_pids(out) and not any((run / "scores.json").exists() for run in cells)
 
     done = ablate(out, fit_args=TWO_EPOCHS)
     assert done.returncode == 0, done.stderr[-3000:]
     assert_finished_with_their_methods(out, epochs=2)
-    headers = fit_headers(jedi_run)
+    headers = fit_headers(saved[0])
     assert len(headers) == 2 and "fresh start" in headers[0]
-    assert "resume" in headers[1] and f"--ckpt_path {jedi_run}/checkpoints/last.ckpt" in headers[1]
+    assert "resume" in headers[1] and f"--ckpt_path {saved[0]}/checkpoints/last.ckpt" in headers[1]
     assert "jedi ablate: 2 cells: 0 running, 0 pending, 2 done, 0 failed" in done.stdout
     assert done.stdout.rstrip().endswith("jedi ablate: exit status 0")
     assert "no game of subset human_optimal is scored" in done.stderr and not (out / "report.json").exists()  # refused: exit 0
