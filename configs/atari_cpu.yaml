@@ -37,6 +37,9 @@ model:
     horizon: 5                    # the paper: 15; short rollouts lean on R at the real first step
     backup_every: 5
     entropy_weight: 0.001
+    expected_reward: true         # R's P(+1) - P(-1) at each imagined step, not a sampled class (DIAMOND: sampled)
+    anchor_weight: 0.1            # a trust region: + 0.1 KL(pi_anchor || pi), pi_anchor an EMA of the network
+    anchor_rate: 0.02             # (DIAMOND: none); the anchor follows the trained network 2% of the way per update
     optim: {lr: 3.0e-4, weight_decay: 0.0, warmup_steps: 50, max_grad_norm: 100.0}
 collector:
   budget: 20000
